@@ -1,0 +1,16 @@
+//! `fem-kernel`: the finite-element kernel every ekfsi solver shares.
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`mesh`] | [`mesh::TriMesh`]: P2 (6-node, isoparametric) triangles, vertex-first numbering, named boundary parts |
+//! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
+//! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
+//! | [`sparse`] | sparsity pattern built once per topology, scatter maps, CSC matrix refilled in place, Dirichlet elimination |
+//!
+//! Nothing here knows about fluids, solids or coupling.
+
+pub mod element;
+pub mod linsolve;
+pub mod mesh;
+pub mod quadrature;
+pub mod sparse;
