@@ -12,5 +12,6 @@
 pub mod element;
 pub mod linsolve;
 pub mod mesh;
+pub mod meshgen;
 pub mod quadrature;
 pub mod sparse;

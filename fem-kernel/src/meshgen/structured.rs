@@ -1,0 +1,1 @@
+//! Structured P2 triangle meshes of mapped quadrilaterals.
