@@ -40,7 +40,9 @@ pub enum LinearSolveError {
 impl std::fmt::Display for LinearSolveError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            LinearSolveError::NotFactorizable(s) => write!(f, "matrix could not be factorised: {s}"),
+            LinearSolveError::NotFactorizable(s) => {
+                write!(f, "matrix could not be factorised: {s}")
+            }
             LinearSolveError::Dimension { expected, got } => {
                 write!(f, "dimension mismatch: expected {expected}, got {got}")
             }
@@ -72,4 +74,788 @@ pub trait LinearSolver: Send {
     fn solve_in_place(&mut self, a: &CscMatrix, rhs: &mut [f64]) -> Result<(), LinearSolveError>;
     /// Accumulated timings.
     fn timings(&self) -> SolveTimings;
+}
+
+use crate::sparse::SparsityPattern;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::lu::{
+    factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu,
+};
+use faer::{Conj, MatMut, Par, Side};
+use std::sync::Arc;
+use std::time::Instant;
+
+impl Parallelism {
+    /// The faer parallelism this maps to.
+    pub fn to_faer(self) -> Par {
+        match self {
+            Parallelism::Sequential => Par::Seq,
+            Parallelism::Rayon(n) => Par::rayon(n),
+        }
+    }
+}
+
+/// Which factorisation a [`SparseSolver`] computes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolverKind {
+    /// `A = L Lᵀ` (symmetric positive definite `A`).
+    Cholesky,
+    /// `A = L D Lᵀ` with dynamic sign regularisation: `signs[i] = +1` on primal
+    /// dofs, `−1` on multiplier/pressure dofs. Pivots with the wrong sign or
+    /// smaller than `ε·scale` are replaced by `±δ·scale`; iterative refinement
+    /// against the true matrix recovers the accuracy.
+    SignedLdlt { signs: Vec<i8> },
+    /// `P A Q = L U` with partial pivoting (nonsymmetric `A`).
+    Lu,
+}
+
+/// Outcome of the last [`LinearSolver::solve_in_place`] call.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveReport {
+    /// Iterative-refinement steps that were accepted.
+    pub refinement_steps: usize,
+    /// `‖b − A x‖₂ / ‖b‖₂` of the returned solution (computed only when refinement
+    /// is enabled; `NaN`-free: 0 when `b = 0`, `-1` when not computed).
+    pub relative_residual: f64,
+}
+
+/// Sizes that determine the memory a factorisation needs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FactorFootprint {
+    /// Matrix dimension.
+    pub n: usize,
+    /// Stored entries of the matrix.
+    pub matrix_nnz: usize,
+    /// Stored values of the factor `L` (Cholesky/LDLᵀ, supernodal storage
+    /// including explicit zeros). 0 for LU: faer 0.24 does not expose the LU fill.
+    pub factor_nnz: usize,
+    /// Bytes of caller-owned scratch (faer `StackReq`) held for factorise + solve.
+    pub scratch_bytes: usize,
+}
+
+impl FactorFootprint {
+    /// Approximate bytes of the factor values plus scratch (f64 values, usize indices).
+    pub fn approx_bytes(&self) -> usize {
+        self.factor_nnz * (8 + 8) + self.scratch_bytes
+    }
+}
+
+enum Symbolic {
+    None,
+    Cholesky(SymbolicCholesky<usize>),
+    Lu(SymbolicLu<usize>),
+}
+
+/// Sparse direct solver over faer 0.24 (see the module docs).
+///
+/// ```
+/// use std::sync::Arc;
+/// use fem_kernel::sparse::{CscMatrix, SparsityPattern};
+/// use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
+/// let cliques = [vec![0usize, 1], vec![1, 2]];
+/// let pat = Arc::new(SparsityPattern::from_cliques(3, cliques.iter().map(|c| c.as_slice())));
+/// let mut a = CscMatrix::zeros(pat);
+/// for (i, j, v) in [(0, 0, 2.0), (1, 1, 2.0), (2, 2, 2.0), (0, 1, -1.0), (1, 0, -1.0), (1, 2, -1.0), (2, 1, -1.0)] {
+///     a.add(i, j, v);
+/// }
+/// let mut s = SparseSolver::cholesky(Parallelism::Sequential);
+/// s.factorize(&a).unwrap();
+/// let mut x = vec![1.0, 0.0, 1.0];
+/// s.solve_in_place(&a, &mut x).unwrap();
+/// assert!((x[0] - 1.0).abs() < 1e-14 && (x[1] - 1.0).abs() < 1e-14);
+/// ```
+pub struct SparseSolver {
+    kind: SolverKind,
+    par: Parallelism,
+    /// Maximum refinement steps per solve.
+    max_refinement: usize,
+    /// Relative regularisation value δ (LDLᵀ): replaced pivots become `±δ·max|a_ii|`.
+    reg_delta: f64,
+    /// Relative regularisation threshold ε (LDLᵀ): pivots below `ε·max|a_ii|` are replaced.
+    reg_epsilon: f64,
+    pattern: Option<Arc<SparsityPattern>>,
+    symbolic: Symbolic,
+    l_values: Vec<f64>,
+    lu_numeric: NumericLu<usize, f64>,
+    factor_buf: Option<(MemBuffer, usize)>,
+    solve_buf: Option<(MemBuffer, usize)>,
+    factorized: bool,
+    work_x: Vec<f64>,
+    work_r: Vec<f64>,
+    work_b: Vec<f64>,
+    timings: SolveTimings,
+    last_report: SolveReport,
+}
+
+impl std::fmt::Debug for SparseSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SparseSolver")
+            .field("kind", &self.kind_name())
+            .field("par", &self.par)
+            .field("factorized", &self.factorized)
+            .field("timings", &self.timings)
+            .finish()
+    }
+}
+
+impl SparseSolver {
+    fn with_kind(kind: SolverKind, par: Parallelism, max_refinement: usize) -> Self {
+        SparseSolver {
+            kind,
+            par,
+            max_refinement,
+            reg_delta: 1e-8,
+            reg_epsilon: 1e-13,
+            pattern: None,
+            symbolic: Symbolic::None,
+            l_values: Vec::new(),
+            lu_numeric: NumericLu::new(),
+            factor_buf: None,
+            solve_buf: None,
+            factorized: false,
+            work_x: Vec::new(),
+            work_r: Vec::new(),
+            work_b: Vec::new(),
+            timings: SolveTimings::default(),
+            last_report: SolveReport {
+                refinement_steps: 0,
+                relative_residual: -1.0,
+            },
+        }
+    }
+
+    /// Sparse Cholesky `LLᵀ` for symmetric positive definite matrices (only the
+    /// lower triangle is read). No refinement by default.
+    pub fn cholesky(par: Parallelism) -> Self {
+        Self::with_kind(SolverKind::Cholesky, par, 0)
+    }
+
+    /// Sparse `LDLᵀ` with dynamic sign regularisation for symmetric saddle-point
+    /// matrices: `signs[i] = +1` on primal (velocity/displacement) dofs, `−1` on
+    /// multiplier (pressure) dofs; `signs.len()` must equal the matrix dimension.
+    /// Each solve runs up to 3 steps of iterative refinement against the true
+    /// matrix, stopping when the residual stops improving.
+    pub fn signed_ldlt(signs: Vec<i8>, par: Parallelism) -> Self {
+        Self::with_kind(SolverKind::SignedLdlt { signs }, par, 3)
+    }
+
+    /// Sparse LU with partial pivoting for nonsymmetric matrices. No refinement by default.
+    pub fn lu(par: Parallelism) -> Self {
+        Self::with_kind(SolverKind::Lu, par, 0)
+    }
+
+    /// Set the maximum number of iterative-refinement steps per solve (0 disables
+    /// refinement and the residual check).
+    pub fn with_refinement(mut self, max_steps: usize) -> Self {
+        self.max_refinement = max_steps;
+        self
+    }
+
+    /// Set the LDLᵀ regularisation (relative to the largest diagonal magnitude):
+    /// pivots of the wrong sign or below `epsilon` are replaced by `±delta`.
+    /// Defaults: `delta = 1e-8`, `epsilon = 1e-13`.
+    pub fn with_regularization(mut self, delta: f64, epsilon: f64) -> Self {
+        self.reg_delta = delta;
+        self.reg_epsilon = epsilon;
+        self
+    }
+
+    /// Which factorisation this solver computes.
+    pub fn kind(&self) -> &SolverKind {
+        &self.kind
+    }
+
+    fn kind_name(&self) -> &'static str {
+        match self.kind {
+            SolverKind::Cholesky => "cholesky",
+            SolverKind::SignedLdlt { .. } => "signed-ldlt",
+            SolverKind::Lu => "lu",
+        }
+    }
+
+    /// Refinement steps and residual of the last solve.
+    pub fn last_solve_report(&self) -> SolveReport {
+        self.last_report
+    }
+
+    /// Sizes of the current factorisation (zeros before the first `factorize`).
+    pub fn footprint(&self) -> FactorFootprint {
+        let (n, matrix_nnz) = self.pattern.as_ref().map_or((0, 0), |p| (p.n(), p.nnz()));
+        let factor_nnz = match &self.symbolic {
+            Symbolic::None => 0,
+            Symbolic::Cholesky(s) => s.len_val(),
+            Symbolic::Lu(_) => 0,
+        };
+        let scratch_bytes = self.factor_buf.as_ref().map_or(0, |b| b.1)
+            + self.solve_buf.as_ref().map_or(0, |b| b.1);
+        FactorFootprint {
+            n,
+            matrix_nnz,
+            factor_nnz,
+            scratch_bytes,
+        }
+    }
+
+    /// Ensure `buf` holds at least `req`, reallocating only when it grows.
+    fn ensure_buf(
+        buf: &mut Option<(MemBuffer, usize)>,
+        req: StackReq,
+    ) -> Result<(), LinearSolveError> {
+        let need = req.unaligned_bytes_required();
+        let ok = matches!(buf, Some((_, have)) if *have >= need);
+        if !ok {
+            let b = MemBuffer::try_new(req).map_err(|_| {
+                LinearSolveError::NotFactorizable(format!(
+                    "out of memory allocating {need} bytes of factorisation scratch"
+                ))
+            })?;
+            *buf = Some((b, need));
+        }
+        Ok(())
+    }
+
+    fn analyse(&mut self, a: &CscMatrix) -> Result<(), LinearSolveError> {
+        let t = Instant::now();
+        let sym = a.as_faer().symbolic();
+        self.symbolic = match self.kind {
+            SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => Symbolic::Cholesky(
+                factorize_symbolic_cholesky(
+                    sym,
+                    Side::Lower,
+                    SymmetricOrdering::Amd,
+                    CholeskySymbolicParams::default(),
+                )
+                .map_err(|e| {
+                    LinearSolveError::NotFactorizable(format!("symbolic Cholesky failed: {e:?}"))
+                })?,
+            ),
+            SolverKind::Lu => Symbolic::Lu(
+                factorize_symbolic_lu(sym, LuSymbolicParams::default()).map_err(|e| {
+                    LinearSolveError::NotFactorizable(format!("symbolic LU failed: {e:?}"))
+                })?,
+            ),
+        };
+        let par = self.par.to_faer();
+        let (freq, sreq) = match &self.symbolic {
+            Symbolic::Cholesky(s) => {
+                self.l_values.clear();
+                self.l_values.resize(s.len_val(), 0.0);
+                let f = match self.kind {
+                    SolverKind::Cholesky => {
+                        s.factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                    }
+                    _ => s.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+                };
+                (f, s.solve_in_place_scratch::<f64>(1, par))
+            }
+            Symbolic::Lu(s) => (
+                s.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
+                s.solve_in_place_scratch::<f64>(1, par),
+            ),
+            Symbolic::None => unreachable!("symbolic analysis just set"),
+        };
+        Self::ensure_buf(&mut self.factor_buf, freq)?;
+        Self::ensure_buf(&mut self.solve_buf, sreq)?;
+        let n = a.n();
+        self.work_x.resize(n, 0.0);
+        self.work_r.resize(n, 0.0);
+        self.work_b.resize(n, 0.0);
+        self.pattern = Some(a.pattern().clone());
+        let dt = t.elapsed().as_secs_f64();
+        self.timings.symbolic += dt;
+        self.timings.n_symbolic += 1;
+        tracing::debug!(
+            solver = self.kind_name(),
+            n,
+            nnz = a.pattern().nnz(),
+            seconds = dt,
+            "symbolic factorisation"
+        );
+        Ok(())
+    }
+
+    /// One solve with the stored factors, `rhs` overwritten by the solution.
+    fn raw_solve(&mut self, rhs: &mut [f64]) {
+        let n = rhs.len();
+        let par = self.par.to_faer();
+        let (buf, _) = self
+            .solve_buf
+            .as_mut()
+            .expect("solve buffer allocated with the symbolic analysis");
+        let stack = MemStack::new(buf);
+        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        match &self.symbolic {
+            Symbolic::Cholesky(s) => {
+                match self.kind {
+                    SolverKind::Cholesky => LltRef::new(s, &self.l_values)
+                        .solve_in_place_with_conj(Conj::No, mat, par, stack),
+                    _ => LdltRef::new(s, &self.l_values).solve_in_place_with_conj(
+                        Conj::No,
+                        mat,
+                        par,
+                        stack,
+                    ),
+                }
+            }
+            Symbolic::Lu(s) => LuRef::new_unchecked(s, &self.lu_numeric).solve_in_place_with_conj(
+                Conj::No,
+                mat,
+                par,
+                stack,
+            ),
+            Symbolic::None => unreachable!("raw_solve after factorize"),
+        }
+    }
+}
+
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// `r = b − A x`.
+fn residual(a: &CscMatrix, x: &[f64], b: &[f64], r: &mut [f64]) {
+    a.mul_vec(x, r);
+    for (ri, bi) in r.iter_mut().zip(b) {
+        *ri = bi - *ri;
+    }
+}
+
+impl LinearSolver for SparseSolver {
+    fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearSolveError> {
+        let n = a.n();
+        if let SolverKind::SignedLdlt { signs } = &self.kind {
+            if signs.len() != n {
+                return Err(LinearSolveError::Dimension {
+                    expected: n,
+                    got: signs.len(),
+                });
+            }
+        }
+        if let Some(k) = a.values.iter().position(|v| !v.is_finite()) {
+            return Err(LinearSolveError::NotFactorizable(format!(
+                "matrix value {k} is {} (assembly produced a non-finite entry)",
+                a.values[k]
+            )));
+        }
+        self.factorized = false;
+        let same = self
+            .pattern
+            .as_ref()
+            .is_some_and(|p| Arc::ptr_eq(p, a.pattern()));
+        if !same {
+            self.analyse(a)?;
+        }
+        let t = Instant::now();
+        let par = self.par.to_faer();
+        let (buf, _) = self
+            .factor_buf
+            .as_mut()
+            .expect("factor buffer allocated with the symbolic analysis");
+        let stack = MemStack::new(buf);
+        let a_f = a.as_faer();
+        match (&self.symbolic, &self.kind) {
+            (Symbolic::Cholesky(s), SolverKind::Cholesky) => {
+                s.factorize_numeric_llt::<f64>(
+                    &mut self.l_values,
+                    a_f,
+                    Side::Lower,
+                    LltRegularization::default(),
+                    par,
+                    stack,
+                    Default::default(),
+                )
+                .map_err(|e| {
+                    LinearSolveError::NotFactorizable(format!(
+                        "Cholesky: matrix is not positive definite ({e:?}); use signed_ldlt for saddle points or lu for nonsymmetric matrices"
+                    ))
+                })?;
+            }
+            (Symbolic::Cholesky(s), SolverKind::SignedLdlt { signs }) => {
+                let scale = (0..n).map(|i| a.get(i, i).abs()).fold(0.0f64, f64::max);
+                let scale = if scale > 0.0 { scale } else { 1.0 };
+                let reg = LdltRegularization {
+                    dynamic_regularization_signs: Some(signs.as_slice()),
+                    dynamic_regularization_delta: self.reg_delta * scale,
+                    dynamic_regularization_epsilon: self.reg_epsilon * scale,
+                };
+                s.factorize_numeric_ldlt::<f64>(
+                    &mut self.l_values,
+                    a_f,
+                    Side::Lower,
+                    reg,
+                    par,
+                    stack,
+                    Default::default(),
+                )
+                .map_err(|e| LinearSolveError::NotFactorizable(format!("LDLᵀ: {e:?}")))?;
+            }
+            (Symbolic::Lu(s), SolverKind::Lu) => {
+                s.factorize_numeric_lu::<f64>(
+                    &mut self.lu_numeric,
+                    a_f,
+                    par,
+                    stack,
+                    Default::default(),
+                )
+                .map_err(|e| {
+                    LinearSolveError::NotFactorizable(format!("LU: matrix is singular ({e:?})"))
+                })?;
+            }
+            _ => unreachable!("symbolic variant matches the solver kind"),
+        }
+        let dt = t.elapsed().as_secs_f64();
+        self.timings.numeric += dt;
+        self.timings.n_numeric += 1;
+        self.factorized = true;
+        tracing::debug!(
+            solver = self.kind_name(),
+            n,
+            seconds = dt,
+            "numeric factorisation"
+        );
+        Ok(())
+    }
+
+    fn solve_in_place(&mut self, a: &CscMatrix, rhs: &mut [f64]) -> Result<(), LinearSolveError> {
+        if !self.factorized {
+            return Err(LinearSolveError::NotFactorized);
+        }
+        let n = self.pattern.as_ref().map_or(0, |p| p.n());
+        if rhs.len() != n {
+            return Err(LinearSolveError::Dimension {
+                expected: n,
+                got: rhs.len(),
+            });
+        }
+        if a.n() != n {
+            return Err(LinearSolveError::Dimension {
+                expected: n,
+                got: a.n(),
+            });
+        }
+        let t = Instant::now();
+        let mut report = SolveReport {
+            refinement_steps: 0,
+            relative_residual: -1.0,
+        };
+        if self.max_refinement == 0 {
+            self.raw_solve(rhs);
+        } else {
+            let mut b = std::mem::take(&mut self.work_b);
+            let mut r = std::mem::take(&mut self.work_r);
+            let mut x = std::mem::take(&mut self.work_x);
+            b.copy_from_slice(rhs);
+            let bnorm = norm2(&b);
+            self.raw_solve(rhs);
+            residual(a, rhs, &b, &mut r);
+            let mut rnorm = norm2(&r);
+            // Refinement: x ← x + A⁻¹ r while ‖r‖ keeps decreasing.
+            while report.refinement_steps < self.max_refinement
+                && rnorm.is_finite()
+                && rnorm > 1e-15 * bnorm
+            {
+                x.copy_from_slice(&r);
+                self.raw_solve(&mut x);
+                for (xi, &ri) in x.iter_mut().zip(rhs.iter()) {
+                    *xi += ri;
+                }
+                // r holds the candidate's residual; keep it only if it improved.
+                residual(a, &x, &b, &mut r);
+                let new = norm2(&r);
+                if new.is_finite() && new < 0.9 * rnorm {
+                    rhs.copy_from_slice(&x);
+                    rnorm = new;
+                    report.refinement_steps += 1;
+                } else {
+                    if new.is_finite() && new < rnorm {
+                        rhs.copy_from_slice(&x);
+                        rnorm = new;
+                        report.refinement_steps += 1;
+                    }
+                    break;
+                }
+            }
+            report.relative_residual = if bnorm > 0.0 { rnorm / bnorm } else { 0.0 };
+            self.work_b = b;
+            self.work_r = r;
+            self.work_x = x;
+        }
+        let dt = t.elapsed().as_secs_f64();
+        self.timings.solve += dt;
+        self.timings.n_solve += 1;
+        self.last_report = report;
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return Err(LinearSolveError::NonFinite);
+        }
+        tracing::debug!(
+            solver = self.kind_name(),
+            n,
+            seconds = dt,
+            refinement_steps = report.refinement_steps,
+            relative_residual = report.relative_residual,
+            "solve"
+        );
+        Ok(())
+    }
+
+    fn timings(&self) -> SolveTimings {
+        self.timings
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sparse::PatternBuilder;
+
+    /// 2D 5-point Laplacian on an m×m grid plus `shift`·I (SPD).
+    fn laplace(m: usize, shift: f64) -> CscMatrix {
+        let n = m * m;
+        let id = |i: usize, j: usize| i * m + j;
+        let mut b = PatternBuilder::new(n);
+        for i in 0..m {
+            for j in 0..m {
+                if i + 1 < m {
+                    b.add_entry(id(i, j), id(i + 1, j));
+                }
+                if j + 1 < m {
+                    b.add_entry(id(i, j), id(i, j + 1));
+                }
+            }
+        }
+        let mut a = CscMatrix::zeros(Arc::new(b.build()));
+        for i in 0..m {
+            for j in 0..m {
+                a.add(id(i, j), id(i, j), 4.0 + shift);
+                if i + 1 < m {
+                    a.add(id(i, j), id(i + 1, j), -1.0);
+                    a.add(id(i + 1, j), id(i, j), -1.0);
+                }
+                if j + 1 < m {
+                    a.add(id(i, j), id(i, j + 1), -1.0);
+                    a.add(id(i, j + 1), id(i, j), -1.0);
+                }
+            }
+        }
+        a
+    }
+
+    fn rel_residual(a: &CscMatrix, x: &[f64], b: &[f64]) -> f64 {
+        let mut r = vec![0.0; b.len()];
+        residual(a, x, b, &mut r);
+        norm2(&r) / norm2(b)
+    }
+
+    fn rhs(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| ((i * 7919 % 101) as f64 - 50.0) / 17.0)
+            .collect()
+    }
+
+    #[test]
+    fn cholesky_spd_to_1e12_and_symbolic_reuse() {
+        let mut a = laplace(30, 0.0);
+        let b = rhs(a.n());
+        let mut s = SparseSolver::cholesky(Parallelism::Sequential);
+        s.factorize(&a).unwrap();
+        let mut x = b.clone();
+        s.solve_in_place(&a, &mut x).unwrap();
+        assert!(rel_residual(&a, &x, &b) < 1e-12);
+        // New values, same pattern object: numeric refactorisation only.
+        for v in a.values.iter_mut() {
+            *v *= 2.0;
+        }
+        for i in 0..a.n() {
+            a.add(i, i, 0.5);
+        }
+        s.factorize(&a).unwrap();
+        let mut x2 = b.clone();
+        s.solve_in_place(&a, &mut x2).unwrap();
+        assert!(rel_residual(&a, &x2, &b) < 1e-12);
+        let t = s.timings();
+        assert_eq!((t.n_symbolic, t.n_numeric, t.n_solve), (1, 2, 2));
+        // A new pattern object triggers a new analysis.
+        let a3 = laplace(20, 1.0);
+        s.factorize(&a3).unwrap();
+        assert_eq!(s.timings().n_symbolic, 2);
+        let fp = s.footprint();
+        assert_eq!(fp.n, 400);
+        assert!(fp.factor_nnz >= (fp.matrix_nnz + fp.n) / 2);
+    }
+
+    #[test]
+    fn cholesky_rejects_indefinite_and_bad_input() {
+        let mut a = laplace(5, 0.0);
+        a.values.iter_mut().for_each(|v| *v = -*v);
+        let mut s = SparseSolver::cholesky(Parallelism::Sequential);
+        assert!(matches!(
+            s.factorize(&a),
+            Err(LinearSolveError::NotFactorizable(_))
+        ));
+        let mut x = vec![0.0; a.n()];
+        assert_eq!(
+            s.solve_in_place(&a, &mut x),
+            Err(LinearSolveError::NotFactorized)
+        );
+        a.values[0] = f64::NAN;
+        assert!(matches!(
+            s.factorize(&a),
+            Err(LinearSolveError::NotFactorizable(_))
+        ));
+        let a = laplace(5, 0.0);
+        s.factorize(&a).unwrap();
+        let mut short = vec![0.0; 3];
+        assert!(matches!(
+            s.solve_in_place(&a, &mut short),
+            Err(LinearSolveError::Dimension {
+                expected: 25,
+                got: 3
+            })
+        ));
+        let mut sl = SparseSolver::signed_ldlt(vec![1; 3], Parallelism::Sequential);
+        assert!(matches!(
+            sl.factorize(&a),
+            Err(LinearSolveError::Dimension { .. })
+        ));
+    }
+
+    /// Saddle point `[A Bᵀ; B 0]` with A an SPD Laplacian on m×m and B a
+    /// discrete divergence-like operator with `np` rows of full rank.
+    fn saddle(m: usize) -> (CscMatrix, Vec<i8>) {
+        let a = laplace(m, 0.0);
+        let nu = a.n();
+        let np = nu / 4;
+        let n = nu + np;
+        // B row k couples dof 4k..4k+3 with weights (1, -1, 0.5, 2) and dof (4k+5) mod nu.
+        let brow = |k: usize| -> Vec<(usize, f64)> {
+            vec![
+                (4 * k, 1.0),
+                (4 * k + 1, -1.0),
+                (4 * k + 2, 0.5),
+                (4 * k + 3, 2.0),
+                ((4 * k + 5) % nu, -0.7),
+            ]
+        };
+        let mut pb = PatternBuilder::new(n);
+        let ap = a.pattern();
+        for j in 0..nu {
+            for k in ap.col_ptr()[j]..ap.col_ptr()[j + 1] {
+                pb.add_entry(ap.row_idx()[k], j);
+            }
+        }
+        for k in 0..np {
+            for (j, _) in brow(k) {
+                pb.add_entry(nu + k, j);
+            }
+        }
+        let mut k_mat = CscMatrix::zeros(Arc::new(pb.build()));
+        for j in 0..nu {
+            for k in ap.col_ptr()[j]..ap.col_ptr()[j + 1] {
+                k_mat.add(ap.row_idx()[k], j, a.values[k]);
+            }
+        }
+        for k in 0..np {
+            for (j, v) in brow(k) {
+                k_mat.add(nu + k, j, v);
+                k_mat.add(j, nu + k, v);
+            }
+        }
+        let mut signs = vec![1i8; nu];
+        signs.extend(std::iter::repeat(-1i8).take(np));
+        (k_mat, signs)
+    }
+
+    #[test]
+    fn signed_ldlt_solves_saddle_point_and_plain_ldlt_does_not() {
+        // 16: simplicial path; 120: supernodal path (faer picks by flop ratio).
+        for m in [16, 120] {
+            signed_vs_plain(m);
+        }
+    }
+
+    fn signed_vs_plain(m: usize) {
+        let (k, signs) = saddle(m);
+        let n = k.n();
+        let b = rhs(n);
+        // Reference: LU.
+        let mut lu = SparseSolver::lu(Parallelism::Sequential);
+        lu.factorize(&k).unwrap();
+        let mut x_ref = b.clone();
+        lu.solve_in_place(&k, &mut x_ref).unwrap();
+        assert!(rel_residual(&k, &x_ref, &b) < 1e-12);
+
+        let mut s = SparseSolver::signed_ldlt(signs, Parallelism::Sequential);
+        s.factorize(&k).unwrap();
+        let mut x = b.clone();
+        s.solve_in_place(&k, &mut x).unwrap();
+        let rr = rel_residual(&k, &x, &b);
+        assert!(rr < 1e-12, "signed LDLᵀ residual {rr:e}");
+        assert!(s.last_solve_report().relative_residual < 1e-12);
+        let supernodal = matches!(&s.symbolic, Symbolic::Cholesky(c)
+            if matches!(c.raw(), faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(_)));
+        assert_eq!(
+            supernodal,
+            m >= 100,
+            "test meant to cover both faer code paths"
+        );
+        let err = x
+            .iter()
+            .zip(&x_ref)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-9 * norm2(&x_ref), "signed LDLᵀ vs LU: {err:e}");
+
+        // Plain LDLᵀ (every pivot forced positive): the factorisation is of a
+        // wrong-inertia matrix; even with refinement the answer is not the solution.
+        let mut plain = SparseSolver::signed_ldlt(vec![1; n], Parallelism::Sequential);
+        let plain_ok = match plain.factorize(&k) {
+            Err(_) => false,
+            Ok(()) => {
+                let mut xp = b.clone();
+                match plain.solve_in_place(&k, &mut xp) {
+                    Err(_) => false,
+                    Ok(()) => rel_residual(&k, &xp, &b) < 1e-8,
+                }
+            }
+        };
+        assert!(
+            !plain_ok,
+            "all-positive LDLᵀ should not solve a saddle point"
+        );
+    }
+
+    #[test]
+    fn lu_nonsymmetric_to_1e12_with_refactor() {
+        // Convection–diffusion: Laplacian plus a skew upwind part (nonsymmetric).
+        let mut a = laplace(25, 0.0);
+        let m = 25;
+        for i in 0..m {
+            for j in 0..m - 1 {
+                let (p, q) = (i * m + j, i * m + j + 1);
+                a.add(q, p, -1.5);
+                a.add(q, q, 1.5);
+            }
+        }
+        let b = rhs(a.n());
+        for par in [Parallelism::Sequential, Parallelism::Rayon(2)] {
+            let mut s = SparseSolver::lu(par);
+            s.factorize(&a).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&a, &mut x).unwrap();
+            assert!(rel_residual(&a, &x, &b) < 1e-12);
+            a.values.iter_mut().for_each(|v| *v *= 1.25);
+            s.factorize(&a).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&a, &mut x).unwrap();
+            assert!(rel_residual(&a, &x, &b) < 1e-12);
+            assert_eq!(s.timings().n_symbolic, 1);
+            assert_eq!(s.timings().n_numeric, 2);
+        }
+    }
 }
