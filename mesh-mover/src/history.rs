@@ -1,0 +1,110 @@
+//! Mesh velocity from the node position history, consistent with the fluid's
+//! BDF1/BDF2 time discretisation of the ALE time derivative.
+//!
+//! With `xⁿ⁺¹, xⁿ, xⁿ⁻¹` the node positions (m) and steps `Δtₙ = tⁿ⁺¹ − tⁿ`,
+//! `Δtₙ₋₁ = tⁿ − tⁿ⁻¹`, `ω = Δtₙ/Δtₙ₋₁` (variable-step BDF2):
+//!
+//! ```text
+//!   BDF1: w = (xⁿ⁺¹ − xⁿ) / Δtₙ
+//!   BDF2: w = [ (1+2ω)/(1+ω) xⁿ⁺¹ − (1+ω) xⁿ + ω²/(1+ω) xⁿ⁻¹ ] / Δtₙ
+//! ```
+//!
+//! (constant step: `(3xⁿ⁺¹ − 4xⁿ + xⁿ⁻¹)/(2Δt)`). BDF2 falls back to BDF1 while only
+//! one past level exists. Both are exact for node paths that are linear (BDF1) or
+//! quadratic (BDF2) in time.
+
+use serde::{Deserialize, Serialize};
+
+/// Time scheme of the mesh velocity (must match the fluid's).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MeshVelocityScheme {
+    /// Backward Euler.
+    Bdf1,
+    /// Second-order backward differences (variable step).
+    #[default]
+    Bdf2,
+}
+
+/// Accepted node positions of the current topology: `levels[0] = xⁿ`,
+/// `levels[1] = xⁿ⁻¹` (if any), and the step that separates them.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PositionHistory {
+    /// `[xⁿ, xⁿ⁻¹]` (m), newest first; at most two levels.
+    pub levels: Vec<Vec<[f64; 2]>>,
+    /// `tⁿ − tⁿ⁻¹` (s), meaningful when two levels exist.
+    pub previous_dt: f64,
+}
+
+impl PositionHistory {
+    /// History with a single level `x⁰`.
+    pub fn new(x0: Vec<[f64; 2]>) -> Self {
+        PositionHistory {
+            levels: vec![x0],
+            previous_dt: 0.0,
+        }
+    }
+
+    /// Push an accepted level reached after a step `dt` (s).
+    pub fn push(&mut self, x: Vec<[f64; 2]>, dt: f64) {
+        self.levels.insert(0, x);
+        self.levels.truncate(2);
+        self.previous_dt = dt;
+    }
+
+    /// Mesh velocity (m/s) of the candidate positions `x_new` reached after `dt` (s).
+    pub fn velocity(
+        &self,
+        scheme: MeshVelocityScheme,
+        x_new: &[[f64; 2]],
+        dt: f64,
+        out: &mut [[f64; 2]],
+    ) {
+        let xn = &self.levels[0];
+        match (scheme, self.levels.get(1)) {
+            (MeshVelocityScheme::Bdf2, Some(xm)) if self.previous_dt > 0.0 => {
+                let w = dt / self.previous_dt;
+                let a = (1.0 + 2.0 * w) / (1.0 + w) / dt;
+                let b = -(1.0 + w) / dt;
+                let c = w * w / (1.0 + w) / dt;
+                for i in 0..out.len() {
+                    for d in 0..2 {
+                        out[i][d] = a * x_new[i][d] + b * xn[i][d] + c * xm[i][d];
+                    }
+                }
+            }
+            _ => {
+                for i in 0..out.len() {
+                    for d in 0..2 {
+                        out[i][d] = (x_new[i][d] - xn[i][d]) / dt;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// BDF2 with variable steps differentiates a quadratic path exactly.
+    #[test]
+    fn bdf2_exact_for_quadratic_paths() {
+        let path = |t: f64| [1.0 + 2.0 * t - 3.0 * t * t, -0.5 * t + t * t];
+        let dpath = |t: f64| [2.0 - 6.0 * t, -0.5 + 2.0 * t];
+        let (t0, t1, t2) = (0.0, 0.3, 0.4);
+        let mut h = PositionHistory::new(vec![path(t0)]);
+        h.push(vec![path(t1)], t1 - t0);
+        let mut w = [[0.0; 2]];
+        h.velocity(MeshVelocityScheme::Bdf2, &[path(t2)], t2 - t1, &mut w);
+        let ex = dpath(t2);
+        assert!(
+            (w[0][0] - ex[0]).abs() < 1e-12 && (w[0][1] - ex[1]).abs() < 1e-12,
+            "{w:?} vs {ex:?}"
+        );
+        // BDF1 is exact only for linear paths: its error is −½ x'' Δt = +0.3·0.1 ... nonzero.
+        h.velocity(MeshVelocityScheme::Bdf1, &[path(t2)], t2 - t1, &mut w);
+        assert!((w[0][0] - (path(t2)[0] - path(t1)[0]) / 0.1).abs() < 1e-12);
+        assert!((w[0][0] - ex[0]).abs() > 0.1);
+    }
+}
