@@ -5,6 +5,8 @@
 //! | [`mesh`] | [`mesh::TriMesh`]: P2 (6-node, isoparametric) triangles, vertex-first numbering, named boundary parts |
 //! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
 //! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
+//! | [`linsolve`] | [`linsolve::SparseSolver`]: Cholesky, signed LDLᵀ (+ iterative refinement), LU over faer, symbolic reuse |
+//! | [`scalar`] | P2 scalar diffusion/mass/load/Neumann assembly refilled in place, Dirichlet data on parts, [`scalar::ScalarProblem`] |
 //! | [`sparse`] | sparsity pattern built once per topology, scatter maps, CSC matrix refilled in place, Dirichlet elimination |
 //!
 //! Nothing here knows about fluids, solids or coupling.
@@ -14,4 +16,5 @@ pub mod linsolve;
 pub mod mesh;
 pub mod meshgen;
 pub mod quadrature;
+pub mod scalar;
 pub mod sparse;
