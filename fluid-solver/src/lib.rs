@@ -1,1 +1,29 @@
-//! fluid-solver
+//! `fluid-solver`: the fluid-plus-electric participant of ekfsi (DESIGN.md §1, seed eqs. 1–8, 12).
+//!
+//! | equation | where |
+//! |---|---|
+//! | ∇²φ = 0, φ = 0 / φ0 on the openings, insulating elsewhere (eqs. 1–4) | [`potential`] |
+//! | ρ ∂u/∂t = −∇p + μ∇²u, ∇·u = 0 on the ALE mesh, Taylor–Hood P2–P1 (eqs. 5–6) | [`stokes`] (element kernel), [`solver`] (assembly, BDF, solves) |
+//! | Smoluchowski slip on walls and particle (eqs. 7–8) | [`solver::FluidSolver`] Dirichlet data |
+//! | interface traction σ_f·n + σ_E·n (eq. 12) as nodal forces | [`forces`] |
+//! | Navier–Stokes convection (u − u_mesh)·∇u (effect) | [`stokes`], Newton in [`solver`] |
+//! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`locate`] |
+//!
+//! Units: SI at every public boundary (m, s, Pa, V, N/m per unit depth).
+
+pub mod benchmark;
+pub mod error;
+pub mod forces;
+pub mod locate;
+pub mod params;
+pub mod potential;
+pub mod solver;
+pub mod stokes;
+
+pub use error::FluidError;
+pub use forces::InterfaceForces;
+pub use params::{
+    ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
+    FluidParams, FluidSolverOptions, InflowProfile, TimeScheme,
+};
+pub use solver::{BodyForce, FluidSolver, FluidTimings};

@@ -1,0 +1,318 @@
+//! Physical parameters, effect flags and boundary conditions of the fluid solver (all SI).
+
+use std::sync::Arc;
+
+use crate::error::FluidError;
+
+/// Fluid properties and the scales used to nondimensionalise internally.
+///
+/// Internally lengths are divided by `length_scale` (a), velocities by
+/// `velocity_scale` (U0), stresses by μU0/a, time by a/U0 (DESIGN.md §1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FluidParams {
+    /// Fluid density ρ_f, kg/m³.
+    pub density: f64,
+    /// Dynamic viscosity μ, Pa s.
+    pub viscosity: f64,
+    /// Fluid permittivity ε_f, F/m.
+    pub permittivity: f64,
+    /// Particle zeta potential ζ_p, V (used when `electrophoresis` is on).
+    pub zeta_particle: f64,
+    /// Wall zeta potential ζ_w, V (used when `electroosmosis` is on).
+    pub zeta_wall: f64,
+    /// Length scale a, m (e.g. the particle radius).
+    pub length_scale: f64,
+    /// Velocity scale U0, m/s (e.g. ε|ζ_p|E/μ).
+    pub velocity_scale: f64,
+}
+
+impl FluidParams {
+    /// The seed's water-like fluid (DESIGN.md §1): ρ = 1000 kg/m³, μ = 1e-3 Pa s,
+    /// ε = 7.08e-10 F/m, ζ_p = −50 mV, ζ_w = 0, a = 1 µm, U0 = ε|ζ_p|E/μ at E = 10 kV/m.
+    pub fn seed_water() -> Self {
+        let (eps, mu, zeta) = (7.08e-10, 1e-3, -0.05);
+        FluidParams {
+            density: 1000.0,
+            viscosity: mu,
+            permittivity: eps,
+            zeta_particle: zeta,
+            zeta_wall: 0.0,
+            length_scale: 1e-6,
+            velocity_scale: eps * (zeta as f64).abs() * 1e4 / mu,
+        }
+    }
+
+    /// Reynolds number ρ U0 a / μ.
+    pub fn reynolds(&self) -> f64 {
+        self.density * self.velocity_scale * self.length_scale / self.viscosity
+    }
+
+    /// Stress scale μ U0 / a, Pa.
+    pub fn stress_scale(&self) -> f64 {
+        self.viscosity * self.velocity_scale / self.length_scale
+    }
+
+    /// Force-per-depth scale μ U0, N/m (a stress times a length).
+    pub fn force_scale(&self) -> f64 {
+        self.viscosity * self.velocity_scale
+    }
+
+    /// Time scale a / U0, s.
+    pub fn time_scale(&self) -> f64 {
+        self.length_scale / self.velocity_scale
+    }
+
+    /// Check every field is finite and in range.
+    pub fn validate(&self) -> Result<(), FluidError> {
+        let pos = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(FluidError::InvalidParameter {
+                    field,
+                    message: format!("must be finite and > 0, got {v}"),
+                })
+            }
+        };
+        let fin = |field: &'static str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(FluidError::InvalidParameter {
+                    field,
+                    message: format!("must be finite, got {v}"),
+                })
+            }
+        };
+        pos("viscosity", self.viscosity)?;
+        pos("length_scale", self.length_scale)?;
+        pos("velocity_scale", self.velocity_scale)?;
+        fin("zeta_particle", self.zeta_particle)?;
+        fin("zeta_wall", self.zeta_wall)?;
+        if !(self.density.is_finite() && self.density >= 0.0) {
+            return Err(FluidError::InvalidParameter {
+                field: "density",
+                message: format!("must be finite and >= 0, got {}", self.density),
+            });
+        }
+        if !(self.permittivity.is_finite() && self.permittivity >= 0.0) {
+            return Err(FluidError::InvalidParameter {
+                field: "permittivity",
+                message: format!("must be finite and >= 0, got {}", self.permittivity),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Which physics the scene calls for (DESIGN.md §6). Only these are assembled and solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FluidEffects {
+    /// Solve the potential φ (needed by the three below).
+    pub electric: bool,
+    /// Smoluchowski slip on the particle (ζ_p).
+    pub electrophoresis: bool,
+    /// Smoluchowski slip on the walls (ζ_w).
+    pub electroosmosis: bool,
+    /// Maxwell stress σ_E·n in the interface forces.
+    pub dep: bool,
+    /// ρ_f ∂u/∂t (BDF1/BDF2); otherwise steady Stokes every call.
+    pub fluid_inertia: bool,
+    /// Navier–Stokes convection ((u − u_mesh)·∇)u, Newton with a Picard start.
+    pub convection: bool,
+    /// Moving walls (imposed shear).
+    pub shear_flow: bool,
+    /// Imposed inflow profile or pressure drop.
+    pub pressure_flow: bool,
+}
+
+impl FluidEffects {
+    /// The seed's electrokinetic fluid: electric field, particle slip and DEP, steady Stokes.
+    pub fn electrokinetic_dep() -> Self {
+        FluidEffects {
+            electric: true,
+            electrophoresis: true,
+            dep: true,
+            ..Default::default()
+        }
+    }
+
+    /// True if any effect needs the potential.
+    pub fn needs_potential(&self) -> bool {
+        self.electric || self.electrophoresis || self.electroosmosis || self.dep
+    }
+
+    /// Reject inconsistent combinations with a message naming the missing flag.
+    pub fn validate(&self) -> Result<(), FluidError> {
+        let need = |on: bool, dep_on: bool, field: &'static str, needs: &str| {
+            if on && !dep_on {
+                Err(FluidError::InvalidParameter {
+                    field,
+                    message: format!("requires `{needs}`: switch it on too"),
+                })
+            } else {
+                Ok(())
+            }
+        };
+        need(
+            self.electrophoresis,
+            self.electric,
+            "electrophoresis",
+            "electric",
+        )?;
+        need(
+            self.electroosmosis,
+            self.electric,
+            "electroosmosis",
+            "electric",
+        )?;
+        need(self.dep, self.electric, "dep", "electric")?;
+        need(
+            self.convection,
+            self.fluid_inertia,
+            "convection",
+            "fluid_inertia",
+        )?;
+        Ok(())
+    }
+}
+
+/// A velocity field given as a function of position (m → m/s).
+pub type VelocityFn = Arc<dyn Fn([f64; 2]) -> [f64; 2] + Send + Sync>;
+
+/// Prescribed inflow velocity.
+#[derive(Clone)]
+pub enum InflowProfile {
+    /// Parabolic profile across the (straight) part, directed along the inward normal,
+    /// with centreline speed `max_velocity` (m/s).
+    Parabolic { max_velocity: f64 },
+    /// Uniform velocity vector, m/s.
+    Uniform { velocity: [f64; 2] },
+    /// Any velocity field u(x) (x in m, u in m/s).
+    Field(VelocityFn),
+}
+
+impl std::fmt::Debug for InflowProfile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InflowProfile::Parabolic { max_velocity } => {
+                write!(f, "Parabolic {{ max_velocity: {max_velocity} }}")
+            }
+            InflowProfile::Uniform { velocity } => {
+                write!(f, "Uniform {{ velocity: {velocity:?} }}")
+            }
+            InflowProfile::Field(_) => write!(f, "Field(<fn>)"),
+        }
+    }
+}
+
+/// What happens on one boundary part.
+#[derive(Clone, Debug)]
+pub enum FluidBoundaryKind {
+    /// Rigid wall: no slip, plus the Smoluchowski slip (ε ζ_w/μ)(I − nn)∇φ when
+    /// `electroosmosis` is on.
+    Wall,
+    /// Wall moving tangentially with `velocity` (m/s) (imposed shear; needs `shear_flow`),
+    /// plus EOF slip when `electroosmosis` is on.
+    MovingWall { velocity: [f64; 2] },
+    /// The particle surface: u = interface velocity (from the coupler) plus
+    /// (ε ζ_p/μ)(I − nn)∇φ when `electrophoresis` is on. Forces are reported here.
+    Interface,
+    /// Opening, "normal flow, normal traction −p n": tangential velocity zero, normal
+    /// traction `−pressure·n` (Pa). The part must be straight and axis-aligned.
+    NormalFlow { pressure: f64 },
+    /// Plain do-nothing: traction σ·n = −pressure·n (Pa), both components natural.
+    TractionFree { pressure: f64 },
+    /// Imposed inflow velocity (needs `pressure_flow`).
+    Inflow(InflowProfile),
+}
+
+/// Boundary conditions of the flow, by part name. Parts of the mesh not listed are an error.
+#[derive(Clone, Debug, Default)]
+pub struct FlowBoundaryConditions {
+    /// `(part name, kind)`.
+    pub parts: Vec<(String, FluidBoundaryKind)>,
+}
+
+impl FlowBoundaryConditions {
+    /// The seed's channel: walls `wall_bottom`/`wall_top`, openings `inlet`/`outlet`
+    /// with normal flow and zero pressure, particle `interface`.
+    pub fn seed_channel() -> Self {
+        FlowBoundaryConditions {
+            parts: vec![
+                (
+                    "inlet".into(),
+                    FluidBoundaryKind::NormalFlow { pressure: 0.0 },
+                ),
+                (
+                    "outlet".into(),
+                    FluidBoundaryKind::NormalFlow { pressure: 0.0 },
+                ),
+                ("wall_bottom".into(), FluidBoundaryKind::Wall),
+                ("wall_top".into(), FluidBoundaryKind::Wall),
+                ("interface".into(), FluidBoundaryKind::Interface),
+            ],
+        }
+    }
+
+    /// Add or replace the condition on one part.
+    pub fn with(mut self, part: &str, kind: FluidBoundaryKind) -> Self {
+        self.parts.retain(|(p, _)| p != part);
+        self.parts.push((part.to_string(), kind));
+        self
+    }
+}
+
+/// Potential boundary conditions: Dirichlet values (V) on named parts; every other
+/// part is insulating (n·∇φ = 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElectricBoundaryConditions {
+    /// `(part name, potential in V)`.
+    pub fixed: Vec<(String, f64)>,
+}
+
+impl ElectricBoundaryConditions {
+    /// φ = 0 on `inlet`, φ = `outlet_potential` (V) on `outlet` (φ0 = E·L).
+    pub fn inlet_outlet(outlet_potential: f64) -> Self {
+        ElectricBoundaryConditions {
+            fixed: vec![("inlet".into(), 0.0), ("outlet".into(), outlet_potential)],
+        }
+    }
+}
+
+/// Time discretisation of ρ ∂u/∂t.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TimeScheme {
+    /// Backward Euler.
+    Bdf1,
+    /// Second-order BDF (variable step); the first step after a start or remesh is BDF1.
+    #[default]
+    Bdf2,
+}
+
+/// Solver controls (not physics).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FluidSolverOptions {
+    /// BDF order used when `fluid_inertia` is on.
+    pub time_scheme: TimeScheme,
+    /// Picard iterations before switching to Newton (convection only).
+    pub picard_iterations: usize,
+    /// Maximum nonlinear iterations (convection only).
+    pub max_nonlinear_iterations: usize,
+    /// Relative tolerance on the nonlinear update ‖δu‖/‖u‖ (convection only).
+    pub nonlinear_tolerance: f64,
+    /// Parallelism of the sparse factorisations.
+    pub parallelism: fem_kernel::linsolve::Parallelism,
+}
+
+impl Default for FluidSolverOptions {
+    fn default() -> Self {
+        FluidSolverOptions {
+            time_scheme: TimeScheme::Bdf2,
+            picard_iterations: 3,
+            max_nonlinear_iterations: 30,
+            nonlinear_tolerance: 1e-10,
+            parallelism: fem_kernel::linsolve::Parallelism::Sequential,
+        }
+    }
+}

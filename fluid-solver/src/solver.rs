@@ -1,0 +1,1172 @@
+//! [`FluidSolver`]: potential, ALE Stokes / Navier–Stokes and interface forces on one
+//! fluid mesh topology. SI in and out; nondimensional inside (length a, velocity U0,
+//! stress μU0/a, time a/U0).
+//!
+//! One time window, as the coupler drives it:
+//!
+//! ```text
+//! set_mesh_motion(coords, mesh_velocity)   // from the mesh mover (skip if unchanged)
+//! solve_potential()                         // no-op unless an effect needs φ
+//! solve_flow(dt, interface_velocity)        // → InterfaceForces (hydrodynamic, electric)
+//! … coupling iterations repeat the three calls …
+//! accept_step()                             // push the BDF history
+//! ```
+//!
+//! The Stokes matrix is refactorised only when the geometry or Δt changed, so a
+//! coupling iteration on a fixed (lagged) mesh is one back-substitution.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use fem_kernel::element::EdgeSample;
+use fem_kernel::element::P2Element;
+use fem_kernel::linsolve::{LinearSolver, SparseSolver};
+use fem_kernel::mesh::{PartId, TriMesh};
+use fem_kernel::quadrature::LineQuadrature;
+use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
+use tracing::{debug, info};
+
+use crate::error::{lin, FluidError};
+use crate::forces::{maxwell_nodal_forces, InterfaceForces};
+use crate::locate::PointLocator;
+use crate::params::{
+    ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
+    FluidParams, FluidSolverOptions, InflowProfile, TimeScheme,
+};
+use crate::potential::{recovered_gradient, tangential_gradient_on_part, PotentialSolver};
+use crate::stokes::{element_system, ElementData, TaylorHoodDofs};
+
+/// A body force density f(x) (x in m, f in N/m³), e.g. for manufactured solutions.
+pub type BodyForce = Arc<dyn Fn([f64; 2]) -> [f64; 2] + Send + Sync>;
+
+/// Accumulated wall-clock time per stage (s) and counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FluidTimings {
+    /// Flow matrix + rhs assembly.
+    pub assembly: f64,
+    /// Right-hand-side-only assembly.
+    pub rhs_assembly: f64,
+    /// Flow factorisations (symbolic + numeric).
+    pub factorization: f64,
+    /// Flow back-substitutions (incl. refinement).
+    pub solve: f64,
+    /// Potential (assembly + factorisation + solve).
+    pub potential: f64,
+    /// Number of flow factorisations.
+    pub n_factorizations: usize,
+    /// Number of flow solves.
+    pub n_solves: usize,
+}
+
+/// Fluid-plus-electric solver on one topology (see module docs).
+pub struct FluidSolver {
+    mesh: TriMesh,
+    coords: Vec<[f64; 2]>,
+    mesh_velocity: Vec<[f64; 2]>,
+    interface_nodes: Vec<usize>,
+    interface_slot: Vec<usize>,
+    interface_part: Option<PartId>,
+    params: FluidParams,
+    effects: FluidEffects,
+    flow_bc: FlowBoundaryConditions,
+    electric_bc: Option<ElectricBoundaryConditions>,
+    options: FluidSolverOptions,
+    dofs: TaylorHoodDofs,
+    part_kind: Vec<FluidBoundaryKind>,
+    fixed: Vec<bool>,
+    pinned_pressure: Option<usize>,
+    scatter: ScatterMap,
+    a_full: CscMatrix,
+    a_bc: CscMatrix,
+    rhs_full: Vec<f64>,
+    stokes_solver: SparseSolver,
+    ns_solver: Option<SparseSolver>,
+    matrix_key: Option<(u64, u64)>,
+    geometry_version: u64,
+    potential: Option<PotentialSolver>,
+    potential_version: Option<u64>,
+    /// ∇_t φ (V/m) at wall and interface nodes, indexed by node.
+    tangential_field: Vec<Option<[f64; 2]>>,
+    solution: Vec<f64>,
+    u_n: Vec<[f64; 2]>,
+    u_nm1: Option<Vec<[f64; 2]>>,
+    dt_prev: Option<f64>,
+    last_dt: Option<f64>,
+    body_force: Option<BodyForce>,
+    timings: FluidTimings,
+    locator: Option<(u64, PointLocator)>,
+}
+
+impl std::fmt::Debug for FluidSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FluidSolver")
+            .field("n_nodes", &self.dofs.n_nodes)
+            .field("n_dofs", &self.dofs.n_dofs())
+            .field("effects", &self.effects)
+            .field("timings", &self.timings)
+            .finish()
+    }
+}
+
+fn check_finite(field: &'static str, v: &[[f64; 2]]) -> Result<(), FluidError> {
+    if v.iter().all(|x| x[0].is_finite() && x[1].is_finite()) {
+        Ok(())
+    } else {
+        Err(FluidError::NonFinite { field })
+    }
+}
+
+impl FluidSolver {
+    /// Set up on `mesh` (SI coordinates, parts named in `flow_bc`).
+    ///
+    /// * `interface_nodes`: fluid node indices of the particle boundary in the
+    ///   coupler's interface order; must be exactly the nodes of the part(s) with
+    ///   [`FluidBoundaryKind::Interface`] (empty if there is none).
+    /// * `electric_bc`: required when an effect needs φ, ignored otherwise.
+    pub fn new(
+        mesh: TriMesh,
+        interface_nodes: Vec<usize>,
+        params: FluidParams,
+        effects: FluidEffects,
+        flow_bc: FlowBoundaryConditions,
+        electric_bc: Option<ElectricBoundaryConditions>,
+        options: FluidSolverOptions,
+    ) -> Result<Self, FluidError> {
+        params.validate()?;
+        effects.validate()?;
+        mesh.validate().map_err(FluidError::InvalidMesh)?;
+        check_finite("mesh.nodes", &mesh.nodes)?;
+        if effects.needs_potential() && electric_bc.is_none() {
+            return Err(FluidError::InvalidParameter {
+                field: "electric_bc",
+                message: "an electric effect is on but no potential boundary conditions were given"
+                    .into(),
+            });
+        }
+        let dofs = TaylorHoodDofs::new(&mesh);
+        let cliques: Vec<[usize; 15]> =
+            mesh.elements.iter().map(|e| dofs.element_dofs(e)).collect();
+        let pattern = Arc::new(SparsityPattern::from_cliques(
+            dofs.n_dofs(),
+            cliques.iter().map(|c| c.as_slice()),
+        ));
+        let scatter = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
+        let a = CscMatrix::zeros(pattern.clone());
+        let n_nodes = mesh.n_nodes();
+        let par = options.parallelism;
+        let mut s = FluidSolver {
+            coords: Vec::new(),
+            mesh_velocity: vec![[0.0; 2]; n_nodes],
+            interface_slot: Vec::new(),
+            interface_part: None,
+            interface_nodes,
+            part_kind: Vec::new(),
+            fixed: vec![false; dofs.n_dofs()],
+            pinned_pressure: None,
+            scatter,
+            a_full: a.clone(),
+            a_bc: a,
+            rhs_full: vec![0.0; dofs.n_dofs()],
+            stokes_solver: SparseSolver::signed_ldlt(dofs.ldlt_signs(), par),
+            ns_solver: effects.convection.then(|| SparseSolver::lu(par)),
+            matrix_key: None,
+            geometry_version: 0,
+            potential: None,
+            potential_version: None,
+            tangential_field: vec![None; n_nodes],
+            solution: vec![0.0; dofs.n_dofs()],
+            u_n: vec![[0.0; 2]; n_nodes],
+            u_nm1: None,
+            dt_prev: None,
+            last_dt: None,
+            body_force: None,
+            timings: FluidTimings::default(),
+            locator: None,
+            dofs,
+            mesh,
+            params,
+            effects,
+            flow_bc,
+            electric_bc,
+            options,
+        };
+        s.coords = s.nondim_coords(&s.mesh.nodes);
+        s.setup_boundaries()?;
+        if s.effects.needs_potential() {
+            let bc = s.electric_bc.clone().expect("checked above");
+            s.potential = Some(PotentialSolver::new(&s.mesh, &bc, par)?);
+        }
+        info!(
+            n_nodes,
+            n_dofs = s.dofs.n_dofs(),
+            nnz = s.a_full.values.len(),
+            re = s.params.reynolds(),
+            "fluid solver set up"
+        );
+        Ok(s)
+    }
+
+    fn nondim_coords(&self, x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let a = self.params.length_scale;
+        x.iter().map(|p| [p[0] / a, p[1] / a]).collect()
+    }
+
+    fn setup_boundaries(&mut self) -> Result<(), FluidError> {
+        let mesh = &self.mesh;
+        // every part has a condition, every condition names a part
+        let mut kinds: Vec<Option<FluidBoundaryKind>> = vec![None; mesh.parts.len()];
+        for (name, kind) in &self.flow_bc.parts {
+            let id = mesh.require_part(name).map_err(FluidError::InvalidMesh)?;
+            match kind {
+                FluidBoundaryKind::MovingWall { velocity } => {
+                    if !self.effects.shear_flow {
+                        return Err(FluidError::InvalidParameter {
+                            field: "shear_flow",
+                            message: format!(
+                                "part '{name}' is a moving wall: switch the `shear_flow` effect on"
+                            ),
+                        });
+                    }
+                    if !(velocity[0].is_finite() && velocity[1].is_finite()) {
+                        return Err(FluidError::NonFinite {
+                            field: "MovingWall.velocity",
+                        });
+                    }
+                }
+                FluidBoundaryKind::Inflow(_) if !self.effects.pressure_flow => {
+                    return Err(FluidError::InvalidParameter {
+                        field: "pressure_flow",
+                        message: format!("part '{name}' has an inflow profile: switch the `pressure_flow` effect on"),
+                    });
+                }
+                FluidBoundaryKind::NormalFlow { pressure }
+                | FluidBoundaryKind::TractionFree { pressure } => {
+                    if !pressure.is_finite() {
+                        return Err(FluidError::NonFinite {
+                            field: "opening pressure",
+                        });
+                    }
+                    if *pressure != 0.0 && !self.effects.pressure_flow {
+                        return Err(FluidError::InvalidParameter {
+                            field: "pressure_flow",
+                            message: format!("part '{name}' has an imposed pressure: switch the `pressure_flow` effect on"),
+                        });
+                    }
+                }
+                _ => {}
+            }
+            kinds[id] = Some(kind.clone());
+        }
+        let mut part_kind = Vec::with_capacity(kinds.len());
+        for (id, k) in kinds.into_iter().enumerate() {
+            match k {
+                Some(k) => part_kind.push(k),
+                None => {
+                    if mesh.part_edges(id).next().is_none() {
+                        part_kind.push(FluidBoundaryKind::Wall);
+                    } else {
+                        return Err(FluidError::InvalidMesh(format!(
+                            "boundary part '{}' has no flow boundary condition; add it to FlowBoundaryConditions",
+                            mesh.parts[id]
+                        )));
+                    }
+                }
+            }
+        }
+        // interface
+        let iface_parts: Vec<PartId> = part_kind
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| matches!(k, FluidBoundaryKind::Interface))
+            .map(|(i, _)| i)
+            .collect();
+        if iface_parts.len() > 1 {
+            return Err(FluidError::InvalidMesh(
+                "more than one part is marked Interface; merge them into one part".into(),
+            ));
+        }
+        self.interface_part = iface_parts.first().copied();
+        let mut expect: Vec<usize> = self
+            .interface_part
+            .map(|p| mesh.part_nodes(p))
+            .unwrap_or_default();
+        expect.sort_unstable();
+        let mut given = self.interface_nodes.clone();
+        given.sort_unstable();
+        let n_given = given.len();
+        given.dedup();
+        if given != expect || n_given != given.len() {
+            return Err(FluidError::InvalidMesh(format!(
+                "interface_nodes ({} given) must list every node of the Interface part exactly once ({} nodes)",
+                n_given,
+                expect.len()
+            )));
+        }
+        self.interface_slot = vec![usize::MAX; mesh.n_nodes()];
+        for (k, &n) in self.interface_nodes.iter().enumerate() {
+            self.interface_slot[n] = k;
+        }
+        // constrained dofs, by priority: openings (tangential) < inflow < walls < interface
+        let d = self.dofs;
+        let mut fixed = vec![false; d.n_dofs()];
+        let mut has_natural = false;
+        for (id, kind) in part_kind.iter().enumerate() {
+            if let FluidBoundaryKind::NormalFlow { .. } = kind {
+                has_natural = true;
+                for e in mesh.part_edges(id) {
+                    let c = self.axis_of_normal(e.nodes)?;
+                    for &k in &e.nodes {
+                        fixed[d.velocity(k, 1 - c)] = true;
+                    }
+                }
+            }
+            if let FluidBoundaryKind::TractionFree { .. } = kind {
+                has_natural = true;
+            }
+        }
+        for (id, kind) in part_kind.iter().enumerate() {
+            if matches!(
+                kind,
+                FluidBoundaryKind::Inflow(_)
+                    | FluidBoundaryKind::Wall
+                    | FluidBoundaryKind::MovingWall { .. }
+                    | FluidBoundaryKind::Interface
+            ) {
+                for k in mesh.part_nodes(id) {
+                    fixed[d.velocity(k, 0)] = true;
+                    fixed[d.velocity(k, 1)] = true;
+                }
+            }
+        }
+        self.pinned_pressure = if has_natural {
+            None
+        } else {
+            fixed[d.pressure(0)] = true;
+            Some(d.pressure(0))
+        };
+        self.fixed = fixed;
+        self.part_kind = part_kind;
+        Ok(())
+    }
+
+    /// 0 if the outward normal of this (opening) edge is ±x, 1 if ±y.
+    fn axis_of_normal(&self, nodes: [usize; 3]) -> Result<usize, FluidError> {
+        let x: [[f64; 2]; 3] = std::array::from_fn(|i| self.coords[nodes[i]]);
+        let samp = EdgeSample::new(x, &LineQuadrature::gauss(2));
+        let mut axis = None;
+        for n in &samp.normal {
+            let c = if n[0].abs() > 1.0 - 1e-8 {
+                0
+            } else if n[1].abs() > 1.0 - 1e-8 {
+                1
+            } else {
+                return Err(FluidError::InvalidMesh(format!(
+                    "a NormalFlow opening must be straight and axis-aligned; edge {:?} has normal {:?} (use TractionFree there)",
+                    nodes, n
+                )));
+            };
+            if axis.is_some_and(|a| a != c) {
+                return Err(FluidError::InvalidMesh(
+                    "NormalFlow edge changes direction".into(),
+                ));
+            }
+            axis = Some(c);
+        }
+        Ok(axis.unwrap_or(0))
+    }
+
+    // ------------------------------------------------------------------ inputs
+
+    /// Set a body force density (N/m³) or remove it.
+    pub fn set_body_force(&mut self, f: Option<BodyForce>) {
+        self.body_force = f;
+    }
+
+    /// Current coordinates (m) and ALE mesh velocity (m/s) of every fluid node.
+    /// The matrix is refactorised on the next solve only if the coordinates changed.
+    pub fn set_mesh_motion(
+        &mut self,
+        coords: &[[f64; 2]],
+        mesh_velocity: &[[f64; 2]],
+    ) -> Result<(), FluidError> {
+        let n = self.mesh.n_nodes();
+        for (field, v) in [("coords", coords), ("mesh_velocity", mesh_velocity)] {
+            if v.len() != n {
+                return Err(FluidError::Dimension {
+                    field,
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+        }
+        check_finite("coords", coords)?;
+        check_finite("mesh_velocity", mesh_velocity)?;
+        let u = self.params.velocity_scale;
+        self.mesh_velocity = mesh_velocity.iter().map(|w| [w[0] / u, w[1] / u]).collect();
+        if coords != self.mesh.nodes.as_slice() {
+            self.mesh.nodes.copy_from_slice(coords);
+            self.coords = self.nondim_coords(coords);
+            self.geometry_version += 1;
+        }
+        Ok(())
+    }
+
+    /// New topology after a remesh. `velocity` (m/s per new node) is the transferred
+    /// current velocity; `previous_velocity` the one before it (enables BDF2 at once),
+    /// `last_dt` the step between them (s).
+    pub fn replace_mesh(
+        &mut self,
+        mesh: TriMesh,
+        interface_nodes: Vec<usize>,
+        velocity: &[[f64; 2]],
+        previous_velocity: Option<(&[[f64; 2]], f64)>,
+    ) -> Result<(), FluidError> {
+        let mut fresh = FluidSolver::new(
+            mesh,
+            interface_nodes,
+            self.params.clone(),
+            self.effects,
+            self.flow_bc.clone(),
+            self.electric_bc.clone(),
+            self.options.clone(),
+        )?;
+        let n = fresh.mesh.n_nodes();
+        if velocity.len() != n {
+            return Err(FluidError::Dimension {
+                field: "velocity",
+                expected: n,
+                got: velocity.len(),
+            });
+        }
+        check_finite("velocity", velocity)?;
+        let u0 = self.params.velocity_scale;
+        let nd = |v: &[[f64; 2]]| -> Vec<[f64; 2]> {
+            v.iter().map(|w| [w[0] / u0, w[1] / u0]).collect()
+        };
+        fresh.u_n = nd(velocity);
+        for (k, v) in fresh.u_n.iter().enumerate() {
+            fresh.solution[2 * k] = v[0];
+            fresh.solution[2 * k + 1] = v[1];
+        }
+        if let Some((prev, dt)) = previous_velocity {
+            if prev.len() != n {
+                return Err(FluidError::Dimension {
+                    field: "previous_velocity",
+                    expected: n,
+                    got: prev.len(),
+                });
+            }
+            fresh.u_nm1 = Some(nd(prev));
+            fresh.dt_prev = Some(dt);
+        }
+        fresh.body_force = self.body_force.take();
+        fresh.timings = self.timings;
+        *self = fresh;
+        Ok(())
+    }
+
+    /// Replace the potential boundary data (e.g. φ0 = E·L for a new window length).
+    pub fn set_electric_boundary(
+        &mut self,
+        bc: ElectricBoundaryConditions,
+    ) -> Result<(), FluidError> {
+        if let Some(p) = self.potential.as_mut() {
+            p.set_boundary(&self.mesh, &bc)?;
+        }
+        self.electric_bc = Some(bc);
+        self.potential_version = None;
+        Ok(())
+    }
+
+    // ------------------------------------------------------------------ solves
+
+    /// Solve the potential on the current mesh (no-op when no effect needs φ or it is
+    /// already up to date for this geometry).
+    pub fn solve_potential(&mut self) -> Result<(), FluidError> {
+        let Some(pot) = self.potential.as_mut() else {
+            return Ok(());
+        };
+        if self.potential_version == Some(self.geometry_version) {
+            return Ok(());
+        }
+        let t0 = Instant::now();
+        pot.solve(&self.mesh, &self.coords)?;
+        // tangential field on walls and interface (V/m)
+        let a = self.params.length_scale;
+        self.tangential_field.iter_mut().for_each(|t| *t = None);
+        for (id, kind) in self.part_kind.iter().enumerate() {
+            if matches!(
+                kind,
+                FluidBoundaryKind::Wall
+                    | FluidBoundaryKind::MovingWall { .. }
+                    | FluidBoundaryKind::Interface
+            ) {
+                for (k, g) in tangential_gradient_on_part(&self.mesh, &self.coords, &pot.phi, id) {
+                    self.tangential_field[k] = Some([g[0] / a, g[1] / a]);
+                }
+            }
+        }
+        self.potential_version = Some(self.geometry_version);
+        let dt = t0.elapsed().as_secs_f64();
+        self.timings.potential += dt;
+        debug!(seconds = dt, "potential solved");
+        Ok(())
+    }
+
+    /// Dirichlet values (nondimensional) for all dofs; zero where free.
+    fn dirichlet_values(&self, interface_velocity: &[[f64; 2]]) -> Result<Vec<f64>, FluidError> {
+        let d = self.dofs;
+        let u0 = self.params.velocity_scale;
+        let a = self.params.length_scale;
+        let mut g = vec![0.0; d.n_dofs()];
+        let mu = self.params.viscosity;
+        let eps = self.params.permittivity;
+        let slip = |zeta: f64, node: usize| -> [f64; 2] {
+            match self.tangential_field[node] {
+                Some(t) => [eps * zeta / mu * t[0] / u0, eps * zeta / mu * t[1] / u0],
+                None => [0.0; 2],
+            }
+        };
+        let mesh = &self.mesh;
+        // inflow first, walls override at shared corners, interface last
+        for (id, kind) in self.part_kind.iter().enumerate() {
+            if let FluidBoundaryKind::Inflow(profile) = kind {
+                let nodes = mesh.part_nodes(id);
+                let vals = self.inflow_values(id, &nodes, profile)?;
+                for (k, v) in nodes.iter().zip(vals) {
+                    g[d.velocity(*k, 0)] = v[0] / u0;
+                    g[d.velocity(*k, 1)] = v[1] / u0;
+                }
+            }
+        }
+        for (id, kind) in self.part_kind.iter().enumerate() {
+            let base = match kind {
+                FluidBoundaryKind::Wall => [0.0; 2],
+                FluidBoundaryKind::MovingWall { velocity } => [velocity[0] / u0, velocity[1] / u0],
+                _ => continue,
+            };
+            for k in mesh.part_nodes(id) {
+                let s = if self.effects.electroosmosis {
+                    slip(self.params.zeta_wall, k)
+                } else {
+                    [0.0; 2]
+                };
+                g[d.velocity(k, 0)] = base[0] + s[0];
+                g[d.velocity(k, 1)] = base[1] + s[1];
+            }
+        }
+        if self.interface_part.is_some() {
+            for (slot, &k) in self.interface_nodes.iter().enumerate() {
+                let v = interface_velocity[slot];
+                let s = if self.effects.electrophoresis {
+                    slip(self.params.zeta_particle, k)
+                } else {
+                    [0.0; 2]
+                };
+                g[d.velocity(k, 0)] = v[0] / u0 + s[0];
+                g[d.velocity(k, 1)] = v[1] / u0 + s[1];
+            }
+        }
+        let _ = a;
+        Ok(g)
+    }
+
+    fn inflow_values(
+        &self,
+        part: PartId,
+        nodes: &[usize],
+        profile: &InflowProfile,
+    ) -> Result<Vec<[f64; 2]>, FluidError> {
+        let x = &self.mesh.nodes;
+        Ok(match profile {
+            InflowProfile::Uniform { velocity } => vec![*velocity; nodes.len()],
+            InflowProfile::Field(f) => nodes.iter().map(|&k| f(x[k])).collect(),
+            InflowProfile::Parabolic { max_velocity } => {
+                let e =
+                    self.mesh.part_edges(part).next().ok_or_else(|| {
+                        FluidError::InvalidMesh("inflow part has no edges".into())
+                    })?;
+                let samp = EdgeSample::new(
+                    [x[e.nodes[0]], x[e.nodes[1]], x[e.nodes[2]]],
+                    &LineQuadrature::gauss(1),
+                );
+                let n = samp.normal[0];
+                let t = [-n[1], n[0]];
+                let s: Vec<f64> = nodes
+                    .iter()
+                    .map(|&k| x[k][0] * t[0] + x[k][1] * t[1])
+                    .collect();
+                let lo = s.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let len = hi - lo;
+                s.iter()
+                    .map(|&si| {
+                        let r = (si - lo) / len;
+                        let m = 4.0 * max_velocity * r * (1.0 - r);
+                        [-m * n[0], -m * n[1]]
+                    })
+                    .collect()
+            }
+        })
+    }
+
+    /// Steady solve (no time derivative regardless of `fluid_inertia`; with
+    /// `convection`, steady Navier–Stokes). Returns the interface forces.
+    pub fn solve_steady(
+        &mut self,
+        interface_velocity: &[[f64; 2]],
+    ) -> Result<InterfaceForces, FluidError> {
+        self.solve_impl(None, interface_velocity)
+    }
+
+    /// One time step of size `dt` (s) with the given interface velocity ∂w/∂t (m/s per
+    /// interface node, interface order). Steady Stokes if `fluid_inertia` is off.
+    /// Solves the potential first if it is out of date. May be called repeatedly
+    /// within a window (coupling iterations); the history moves only on [`Self::accept_step`].
+    pub fn solve_flow(
+        &mut self,
+        dt: f64,
+        interface_velocity: &[[f64; 2]],
+    ) -> Result<InterfaceForces, FluidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FluidError::InvalidParameter {
+                field: "dt",
+                message: format!("time step must be finite and > 0 s, got {dt}"),
+            });
+        }
+        self.last_dt = Some(dt);
+        if self.effects.fluid_inertia {
+            self.solve_impl(Some(dt), interface_velocity)
+        } else {
+            self.solve_impl(None, interface_velocity)
+        }
+    }
+
+    /// BDF coefficients (α0, α1, α2) for step dt (s).
+    fn bdf_coefficients(&self, dt: f64) -> (f64, f64, f64) {
+        match (self.options.time_scheme, &self.u_nm1, self.dt_prev) {
+            (TimeScheme::Bdf2, Some(_), Some(dtp)) => {
+                let w = dt / dtp;
+                ((1.0 + 2.0 * w) / (1.0 + w), -(1.0 + w), w * w / (1.0 + w))
+            }
+            _ => (1.0, -1.0, 0.0),
+        }
+    }
+
+    fn solve_impl(
+        &mut self,
+        dt: Option<f64>,
+        interface_velocity: &[[f64; 2]],
+    ) -> Result<InterfaceForces, FluidError> {
+        if interface_velocity.len() != self.interface_nodes.len() {
+            return Err(FluidError::Dimension {
+                field: "interface_velocity",
+                expected: self.interface_nodes.len(),
+                got: interface_velocity.len(),
+            });
+        }
+        check_finite("interface_velocity", interface_velocity)?;
+        self.solve_potential()?;
+        let g = self.dirichlet_values(interface_velocity)?;
+        let re = self.params.reynolds();
+        // inertia data
+        let (mass_coef, history) = match dt {
+            Some(dt) if re > 0.0 => {
+                let dtn = dt / self.params.time_scale();
+                let (a0, a1, a2) = self.bdf_coefficients(dt);
+                let mut h: Vec<[f64; 2]> = self
+                    .u_n
+                    .iter()
+                    .map(|u| [-a1 * re / dtn * u[0], -a1 * re / dtn * u[1]])
+                    .collect();
+                if a2 != 0.0 {
+                    let um = self.u_nm1.as_ref().expect("bdf2 has history");
+                    for (hh, u) in h.iter_mut().zip(um) {
+                        hh[0] -= a2 * re / dtn * u[0];
+                        hh[1] -= a2 * re / dtn * u[1];
+                    }
+                }
+                (re * a0 / dtn, Some(h))
+            }
+            _ => (0.0, None),
+        };
+        if self.effects.convection {
+            self.solve_navier_stokes(mass_coef, history.as_deref(), &g)?;
+        } else {
+            let explicit_ale = history.is_some()
+                && self
+                    .mesh_velocity
+                    .iter()
+                    .any(|w| w[0] != 0.0 || w[1] != 0.0);
+            self.solve_stokes(mass_coef, history.as_deref(), explicit_ale, &g)?;
+        }
+        self.normalise_pressure();
+        self.interface_forces()
+    }
+
+    /// Assemble into `a_full` (if `matrix`) and `rhs_full`.
+    fn assemble(
+        &mut self,
+        matrix: bool,
+        mass_coef: f64,
+        history: Option<&[[f64; 2]]>,
+        explicit_ale: bool,
+        convection: Option<(&[[f64; 2]], bool)>,
+    ) -> Result<(), FluidError> {
+        let t0 = Instant::now();
+        if matrix {
+            self.a_full.set_zero();
+        }
+        self.rhs_full.iter_mut().for_each(|v| *v = 0.0);
+        let re = self.params.reynolds();
+        let deg = if convection.is_some() { 5 } else { 4 };
+        let mut fe = P2Element::new(deg);
+        let mut k = [0.0f64; 225];
+        let mut f = [0.0f64; 15];
+        let a = self.params.length_scale;
+        let fscale = a * a / (self.params.viscosity * self.params.velocity_scale);
+        let bf_nd = self.body_force.clone().map(|bf| {
+            move |x: [f64; 2]| {
+                let v = bf([x[0] * a, x[1] * a]);
+                [v[0] * fscale, v[1] * fscale]
+            }
+        });
+        let gather = |v: &[[f64; 2]], el: &[usize; 6]| -> [[f64; 2]; 6] {
+            std::array::from_fn(|i| v[el[i]])
+        };
+        let uk_nodes: Option<Vec<[f64; 2]>> = convection.map(|(uk, _)| uk.to_vec());
+        for e in 0..self.mesh.n_elements() {
+            let el = self.mesh.elements[e];
+            let c = gather(&self.coords, &el);
+            let h = history.map(|h| gather(h, &el));
+            let wm = explicit_ale.then(|| {
+                let w = gather(&self.mesh_velocity, &el);
+                let w: [[f64; 2]; 6] = std::array::from_fn(|i| [re * w[i][0], re * w[i][1]]);
+                (w, gather(&self.u_n, &el))
+            });
+            let conv = uk_nodes.as_ref().map(|uk| {
+                let u = gather(uk, &el);
+                let w = gather(&self.mesh_velocity, &el);
+                let cv: [[f64; 2]; 6] =
+                    std::array::from_fn(|i| [u[i][0] - w[i][0], u[i][1] - w[i][1]]);
+                (cv, u)
+            });
+            let data = ElementData {
+                mass_coef,
+                inertia_history: h.as_ref(),
+                explicit_ale: wm.as_ref().map(|(w, u)| (w, u)),
+                convection: conv
+                    .as_ref()
+                    .map(|(cv, u)| (re, cv, u, convection.map_or(false, |c| c.1))),
+                body_force: bf_nd
+                    .as_ref()
+                    .map(|f| f as &(dyn Fn([f64; 2]) -> [f64; 2] + Sync)),
+            };
+            let md = element_system(&mut fe, &c, &data, matrix, &mut k, &mut f);
+            if md <= 0.0 {
+                return Err(FluidError::InvertedElement {
+                    element: e,
+                    min_det_j: md,
+                });
+            }
+            if matrix {
+                self.a_full.add_local(&self.scatter, e, &k);
+            }
+            let ed = self.dofs.element_dofs(&el);
+            for (i, &dof) in ed.iter().enumerate() {
+                self.rhs_full[dof] += f[i];
+            }
+        }
+        // natural traction −p̄ n on openings with an imposed pressure
+        let pscale = self.params.stress_scale();
+        let rule = LineQuadrature::gauss(3);
+        for (id, kind) in self.part_kind.iter().enumerate() {
+            let p = match kind {
+                FluidBoundaryKind::NormalFlow { pressure }
+                | FluidBoundaryKind::TractionFree { pressure } => *pressure,
+                _ => continue,
+            };
+            if p == 0.0 {
+                continue;
+            }
+            let pn = p / pscale;
+            for e in self.mesh.part_edges(id) {
+                let xs: [[f64; 2]; 3] = std::array::from_fn(|i| self.coords[e.nodes[i]]);
+                let samp = EdgeSample::new(xs, &rule);
+                for q in 0..rule.points.len() {
+                    for kk in 0..3 {
+                        let w = samp.n[q][kk] * samp.jxw[q];
+                        self.rhs_full[2 * e.nodes[kk]] -= pn * samp.normal[q][0] * w;
+                        self.rhs_full[2 * e.nodes[kk] + 1] -= pn * samp.normal[q][1] * w;
+                    }
+                }
+            }
+        }
+        let dt = t0.elapsed().as_secs_f64();
+        if matrix {
+            self.timings.assembly += dt;
+        } else {
+            self.timings.rhs_assembly += dt;
+        }
+        Ok(())
+    }
+
+    /// Copy `a_full` into `a_bc` and eliminate the constrained dofs.
+    fn constrain_matrix(&mut self) {
+        self.a_bc.values.copy_from_slice(&self.a_full.values);
+        let zero = vec![0.0; self.dofs.n_dofs()];
+        let mut dummy = vec![0.0; self.dofs.n_dofs()];
+        self.a_bc.apply_dirichlet(&self.fixed, &zero, &mut dummy);
+        if let Some(p) = self.pinned_pressure {
+            // keep the pressure pivot negative so the signed LDLᵀ sees the expected inertia
+            let pos = self.a_bc.pattern().find(p, p).expect("diagonal");
+            self.a_bc.values[pos] = -1.0;
+        }
+    }
+
+    /// rhs for the constrained system: b − A[:,fixed] g on free rows, diag·g on fixed.
+    fn lifted_rhs(&self, g: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; g.len()];
+        self.a_full.mul_vec(g, &mut y);
+        let mut rhs = self.rhs_full.clone();
+        for i in 0..rhs.len() {
+            if self.fixed[i] {
+                rhs[i] = self.a_bc.get(i, i) * g[i];
+            } else {
+                rhs[i] -= y[i];
+            }
+        }
+        rhs
+    }
+
+    fn factorize(&mut self, lu: bool) -> Result<(), FluidError> {
+        let t0 = Instant::now();
+        let r = if lu {
+            self.ns_solver
+                .as_mut()
+                .expect("LU solver exists with convection")
+                .factorize(&self.a_bc)
+                .map_err(lin("Navier–Stokes LU factorisation"))
+        } else {
+            self.stokes_solver
+                .factorize(&self.a_bc)
+                .map_err(lin("Stokes signed-LDLᵀ factorisation"))
+        };
+        let dt = t0.elapsed().as_secs_f64();
+        self.timings.factorization += dt;
+        self.timings.n_factorizations += 1;
+        debug!(seconds = dt, lu, "flow matrix factorised");
+        r
+    }
+
+    fn back_substitute(&mut self, lu: bool, rhs: &mut [f64]) -> Result<(), FluidError> {
+        let t0 = Instant::now();
+        let r = if lu {
+            self.ns_solver
+                .as_mut()
+                .expect("LU solver exists with convection")
+                .solve_in_place(&self.a_bc, rhs)
+                .map_err(lin("Navier–Stokes solve"))
+        } else {
+            self.stokes_solver
+                .solve_in_place(&self.a_bc, rhs)
+                .map_err(lin("Stokes solve"))
+        };
+        self.timings.solve += t0.elapsed().as_secs_f64();
+        self.timings.n_solves += 1;
+        r?;
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return Err(FluidError::NonFinite {
+                field: "velocity/pressure",
+            });
+        }
+        Ok(())
+    }
+
+    fn solve_stokes(
+        &mut self,
+        mass_coef: f64,
+        history: Option<&[[f64; 2]]>,
+        explicit_ale: bool,
+        g: &[f64],
+    ) -> Result<(), FluidError> {
+        let key = (self.geometry_version, mass_coef.to_bits());
+        if self.matrix_key != Some(key) {
+            self.assemble(true, mass_coef, history, explicit_ale, None)?;
+            self.constrain_matrix();
+            self.factorize(false)?;
+            self.matrix_key = Some(key);
+        } else {
+            self.assemble(false, mass_coef, history, explicit_ale, None)?;
+        }
+        let mut rhs = self.lifted_rhs(g);
+        self.back_substitute(false, &mut rhs)?;
+        self.solution = rhs;
+        Ok(())
+    }
+
+    fn solve_navier_stokes(
+        &mut self,
+        mass_coef: f64,
+        history: Option<&[[f64; 2]]>,
+        g: &[f64],
+    ) -> Result<(), FluidError> {
+        let n = self.dofs.n_nodes;
+        // start from the last solution with the new Dirichlet data
+        let mut x = self.solution.clone();
+        for i in 0..x.len() {
+            if self.fixed[i] {
+                x[i] = g[i];
+            }
+        }
+        let mut last = f64::INFINITY;
+        for it in 0..self.options.max_nonlinear_iterations {
+            let newton = it >= self.options.picard_iterations;
+            let uk: Vec<[f64; 2]> = (0..n).map(|k| [x[2 * k], x[2 * k + 1]]).collect();
+            self.assemble(true, mass_coef, history, false, Some((&uk, newton)))?;
+            self.constrain_matrix();
+            self.matrix_key = None;
+            self.factorize(true)?;
+            let mut rhs = self.lifted_rhs(g);
+            self.back_substitute(true, &mut rhs)?;
+            let (mut du, mut un) = (0.0f64, 0.0f64);
+            for i in 0..2 * n {
+                du += (rhs[i] - x[i]).powi(2);
+                un += rhs[i] * rhs[i];
+            }
+            let rel = (du / un.max(1e-300)).sqrt();
+            x = rhs;
+            debug!(
+                iteration = it,
+                newton,
+                relative_update = rel,
+                "Navier–Stokes iteration"
+            );
+            last = rel;
+            if rel < self.options.nonlinear_tolerance {
+                self.solution = x;
+                info!(
+                    iterations = it + 1,
+                    relative_update = rel,
+                    "Navier–Stokes converged"
+                );
+                return Ok(());
+            }
+        }
+        self.solution = x;
+        Err(FluidError::NotConverged {
+            iterations: self.options.max_nonlinear_iterations,
+            residual: last,
+        })
+    }
+
+    /// With every velocity boundary constrained the pressure is fixed only up to a
+    /// constant (one vertex was pinned): shift it to zero mean over the domain.
+    fn normalise_pressure(&mut self) {
+        if self.pinned_pressure.is_none() {
+            return;
+        }
+        let (mut int, mut area) = (0.0, 0.0);
+        for e in 0..self.mesh.n_elements() {
+            let ar = {
+                let [a, b, c] =
+                    std::array::from_fn::<_, 3, _>(|i| self.coords[self.mesh.elements[e][i]]);
+                0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+            };
+            let el = self.mesh.elements[e];
+            let pm: f64 = (0..3)
+                .map(|k| self.solution[self.dofs.pressure(el[k])])
+                .sum::<f64>()
+                / 3.0;
+            int += pm * ar;
+            area += ar;
+        }
+        let mean = int / area;
+        let off = 2 * self.dofs.n_nodes;
+        for v in self.solution[off..].iter_mut() {
+            *v -= mean;
+        }
+    }
+
+    /// Interface forces from the current solution (SI).
+    fn interface_forces(&self) -> Result<InterfaceForces, FluidError> {
+        let n_if = self.interface_nodes.len();
+        let fs = self.params.force_scale();
+        let mut r = vec![0.0; self.dofs.n_dofs()];
+        self.a_full.mul_vec(&self.solution, &mut r);
+        let hydrodynamic: Vec<[f64; 2]> = self
+            .interface_nodes
+            .iter()
+            .map(|&k| {
+                [
+                    -(r[2 * k] - self.rhs_full[2 * k]) * fs,
+                    -(r[2 * k + 1] - self.rhs_full[2 * k + 1]) * fs,
+                ]
+            })
+            .collect();
+        let electric = match (&self.potential, self.effects.dep, self.interface_part) {
+            (Some(p), true, Some(part)) => maxwell_nodal_forces(
+                &self.mesh,
+                &self.coords,
+                &p.phi,
+                part,
+                &self.interface_slot,
+                n_if,
+                self.params.permittivity,
+                self.params.length_scale,
+            ),
+            _ => vec![[0.0; 2]; n_if],
+        };
+        check_finite("hydrodynamic interface force", &hydrodynamic)?;
+        check_finite("electric interface force", &electric)?;
+        Ok(InterfaceForces {
+            positions: self
+                .interface_nodes
+                .iter()
+                .map(|&k| self.mesh.nodes[k])
+                .collect(),
+            hydrodynamic,
+            electric,
+        })
+    }
+
+    /// Push the BDF history with the current solution (call once per accepted window).
+    pub fn accept_step(&mut self) {
+        let n = self.dofs.n_nodes;
+        let cur: Vec<[f64; 2]> = (0..n)
+            .map(|k| [self.solution[2 * k], self.solution[2 * k + 1]])
+            .collect();
+        let old = std::mem::replace(&mut self.u_n, cur);
+        self.u_nm1 = Some(old);
+        self.dt_prev = self.last_dt;
+    }
+
+    // ------------------------------------------------------------------ outputs
+
+    /// The mesh with current coordinates (m).
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+    /// Fluid node indices of the interface, coupler order.
+    pub fn interface_nodes(&self) -> &[usize] {
+        &self.interface_nodes
+    }
+    /// Parameters.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+    /// Effects.
+    pub fn effects(&self) -> &FluidEffects {
+        &self.effects
+    }
+    /// Global dof layout.
+    pub fn dofs(&self) -> TaylorHoodDofs {
+        self.dofs
+    }
+    /// Stage timings.
+    pub fn timings(&self) -> FluidTimings {
+        self.timings
+    }
+    /// Velocity per node, m/s.
+    pub fn velocity(&self) -> Vec<[f64; 2]> {
+        let u = self.params.velocity_scale;
+        (0..self.dofs.n_nodes)
+            .map(|k| [self.solution[2 * k] * u, self.solution[2 * k + 1] * u])
+            .collect()
+    }
+    /// Pressure per vertex, Pa.
+    pub fn pressure(&self) -> Vec<f64> {
+        let s = self.params.stress_scale();
+        self.solution[2 * self.dofs.n_nodes..]
+            .iter()
+            .map(|p| p * s)
+            .collect()
+    }
+    /// Nodal potential, V (None when no effect needs φ or it was not solved yet).
+    pub fn potential(&self) -> Option<&[f64]> {
+        match (&self.potential, self.potential_version) {
+            (Some(p), Some(_)) => Some(&p.phi),
+            _ => None,
+        }
+    }
+    /// Nodal E = −∇φ (V/m), recovered by averaging element gradients.
+    pub fn electric_field(&self) -> Option<Vec<[f64; 2]>> {
+        let phi = self.potential()?;
+        let a = self.params.length_scale;
+        Some(
+            recovered_gradient(&self.mesh, &self.coords, phi)
+                .into_iter()
+                .map(|g| [-g[0] / a, -g[1] / a])
+                .collect(),
+        )
+    }
+    /// |E| per node, V/m.
+    pub fn electric_field_magnitude(&self) -> Option<Vec<f64>> {
+        Some(
+            self.electric_field()?
+                .iter()
+                .map(|e| e[0].hypot(e[1]))
+                .collect(),
+        )
+    }
+    /// Tangential field E_t = −(I − nn)∇φ (V/m) at every node of a boundary part.
+    pub fn surface_tangential_field(
+        &self,
+        part: &str,
+    ) -> Result<Vec<(usize, [f64; 2])>, FluidError> {
+        let id = self
+            .mesh
+            .require_part(part)
+            .map_err(FluidError::InvalidMesh)?;
+        let phi = self.potential().ok_or(FluidError::InvalidParameter {
+            field: "electric",
+            message: "no potential: switch an electric effect on and call solve_potential".into(),
+        })?;
+        let a = self.params.length_scale;
+        Ok(
+            tangential_gradient_on_part(&self.mesh, &self.coords, phi, id)
+                .into_iter()
+                .map(|(k, g)| (k, [-g[0] / a, -g[1] / a]))
+                .collect(),
+        )
+    }
+
+    fn located(&mut self, point: [f64; 2]) -> Option<crate::locate::Location> {
+        if self.locator.as_ref().map(|l| l.0) != Some(self.geometry_version) {
+            self.locator = Some((
+                self.geometry_version,
+                PointLocator::new(&self.mesh, &self.mesh.nodes),
+            ));
+        }
+        let loc = &self.locator.as_ref().expect("built").1;
+        loc.locate(&self.mesh, &self.mesh.nodes, point)
+    }
+
+    /// P1 pressure (Pa) at a point (m); None outside the mesh.
+    pub fn pressure_at(&mut self, point: [f64; 2]) -> Option<f64> {
+        let l = self.located(point)?;
+        let el = self.mesh.elements[l.element];
+        let b = fem_kernel::element::p1_values(l.xi);
+        let s = self.params.stress_scale();
+        Some(
+            (0..3)
+                .map(|k| b[k] * self.solution[self.dofs.pressure(el[k])])
+                .sum::<f64>()
+                * s,
+        )
+    }
+
+    /// P2 velocity (m/s) at a point (m); None outside the mesh.
+    pub fn velocity_at(&mut self, point: [f64; 2]) -> Option<[f64; 2]> {
+        let l = self.located(point)?;
+        let el = self.mesh.elements[l.element];
+        let b = fem_kernel::element::p2_values(l.xi);
+        let u = self.params.velocity_scale;
+        let mut v = [0.0; 2];
+        for k in 0..6 {
+            v[0] += b[k] * self.solution[2 * el[k]];
+            v[1] += b[k] * self.solution[2 * el[k] + 1];
+        }
+        Some([v[0] * u, v[1] * u])
+    }
+}

@@ -1,0 +1,222 @@
+//! Taylor–Hood P2–P1 element kernels and global assembly of the (unsteady, ALE)
+//! Stokes / Oseen / Newton–Navier–Stokes operator, nondimensional (length a,
+//! velocity U0, stress μU0/a, time a/U0).
+//!
+//! Weak form assembled here (v, q test functions, Re = ρU0a/μ):
+//!
+//! ```text
+//!   Re α₀/Δt (u, v)                       mass of the BDF time derivative        [K_uu]
+//! + (2 ε(u), ε(v))                        symmetric-gradient viscous term         [K_uu]
+//! − (p, ∇·v) − (q, ∇·u)                   pressure / continuity (symmetric)       [K_up, K_pu]
+//! + Re ((c·∇)u, v)                        Oseen convection, c = u_k − u_mesh      [K_uu, convection]
+//! + Re ((u·∇)u_k, v)                      Newton part of the linearisation        [K_uu, Newton]
+//! = (f, v) + Re/Δt (h, v)                 body force, BDF history h = −Σ αᵢ uⁿ⁺¹⁻ⁱ
+//! + Re ((u_mesh·∇)uⁿ, v)                  ALE mesh-velocity term, explicit (Stokes with inertia)
+//! + Re ((u_k·∇)u_k, v)                    Newton right-hand side
+//! + ∫ t̄·v ds                              natural traction on openings (−p̄ n)
+//! ```
+//!
+//! Element dofs (15): `u_x, u_y` of the six nodes interleaved (`2i + c`), then the
+//! three corner pressures (`12 + k`). Global dofs: `2·node + c` for velocity,
+//! `2·n_nodes + vertex` for pressure.
+
+use fem_kernel::element::P2Element;
+use fem_kernel::mesh::{Tri6, TriMesh};
+
+/// Global numbering of the Taylor–Hood unknowns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TaylorHoodDofs {
+    /// P2 nodes (velocity carriers).
+    pub n_nodes: usize,
+    /// Vertices (pressure carriers).
+    pub n_vertices: usize,
+}
+
+impl TaylorHoodDofs {
+    /// Layout for a mesh.
+    pub fn new(mesh: &TriMesh) -> Self {
+        TaylorHoodDofs {
+            n_nodes: mesh.n_nodes(),
+            n_vertices: mesh.n_vertices,
+        }
+    }
+    /// Velocity component `c` of `node`.
+    #[inline]
+    pub fn velocity(&self, node: usize, c: usize) -> usize {
+        2 * node + c
+    }
+    /// Pressure at `vertex`.
+    #[inline]
+    pub fn pressure(&self, vertex: usize) -> usize {
+        2 * self.n_nodes + vertex
+    }
+    /// Total unknowns.
+    pub fn n_dofs(&self) -> usize {
+        2 * self.n_nodes + self.n_vertices
+    }
+    /// The 15 global dofs of one element, in element order.
+    pub fn element_dofs(&self, el: &Tri6) -> [usize; 15] {
+        let mut d = [0usize; 15];
+        for i in 0..6 {
+            d[2 * i] = 2 * el[i];
+            d[2 * i + 1] = 2 * el[i] + 1;
+        }
+        for k in 0..3 {
+            d[12 + k] = self.pressure(el[k]);
+        }
+        d
+    }
+    /// Signs for the signed LDLᵀ: +1 velocity, −1 pressure.
+    pub fn ldlt_signs(&self) -> Vec<i8> {
+        let mut s = vec![1i8; self.n_dofs()];
+        for v in s[2 * self.n_nodes..].iter_mut() {
+            *v = -1;
+        }
+        s
+    }
+}
+
+/// Per-element inputs beyond geometry (all nondimensional, nodal values in element order).
+pub(crate) struct ElementData<'a> {
+    /// Coefficient of the mass matrix, Re·α₀/Δt (0 for steady).
+    pub mass_coef: f64,
+    /// Re/Δt·(history combination) at the six nodes (rhs of the time derivative), or None.
+    pub inertia_history: Option<&'a [[f64; 2]; 6]>,
+    /// Re·u_mesh and uⁿ at the nodes for the explicit ALE term, or None.
+    pub explicit_ale: Option<(&'a [[f64; 2]; 6], &'a [[f64; 2]; 6])>,
+    /// Convection: (Re, advecting velocity c = u_k − u_mesh at nodes, u_k at nodes, newton?).
+    pub convection: Option<(f64, &'a [[f64; 2]; 6], &'a [[f64; 2]; 6], bool)>,
+    /// Body force (nondimensional) at physical (nondimensional) points.
+    pub body_force: Option<&'a (dyn Fn([f64; 2]) -> [f64; 2] + Sync)>,
+}
+
+/// Local matrix (row-major 15×15) and vector of one element. `want_matrix` false skips K.
+/// Returns the minimum det J of the element map.
+pub(crate) fn element_system(
+    fe: &mut P2Element,
+    coords: &[[f64; 2]; 6],
+    data: &ElementData<'_>,
+    want_matrix: bool,
+    k: &mut [f64; 225],
+    f: &mut [f64; 15],
+) -> f64 {
+    let min_det = fe.reinit(coords);
+    if want_matrix {
+        k.iter_mut().for_each(|v| *v = 0.0);
+    }
+    f.iter_mut().for_each(|v| *v = 0.0);
+    for q in 0..fe.n_q() {
+        let w = fe.jxw[q];
+        let n = &fe.n[q];
+        let dn = &fe.dn[q];
+        let l = &fe.l[q];
+        // ---- right-hand side
+        if let Some(bf) = data.body_force {
+            let fx = bf(fe.x[q]);
+            for i in 0..6 {
+                f[2 * i] += fx[0] * n[i] * w;
+                f[2 * i + 1] += fx[1] * n[i] * w;
+            }
+        }
+        if let Some(h) = data.inertia_history {
+            let mut hq = [0.0; 2];
+            for j in 0..6 {
+                hq[0] += h[j][0] * n[j];
+                hq[1] += h[j][1] * n[j];
+            }
+            for i in 0..6 {
+                f[2 * i] += hq[0] * n[i] * w;
+                f[2 * i + 1] += hq[1] * n[i] * w;
+            }
+        }
+        if let Some((wm, un)) = data.explicit_ale {
+            // Re (w·∇)uⁿ
+            let mut wq = [0.0; 2];
+            let mut g = [[0.0; 2]; 2]; // g[a][b] = ∂_b uⁿ_a
+            for j in 0..6 {
+                wq[0] += wm[j][0] * n[j];
+                wq[1] += wm[j][1] * n[j];
+                for a in 0..2 {
+                    g[a][0] += un[j][a] * dn[j][0];
+                    g[a][1] += un[j][a] * dn[j][1];
+                }
+            }
+            let t = [
+                wq[0] * g[0][0] + wq[1] * g[0][1],
+                wq[0] * g[1][0] + wq[1] * g[1][1],
+            ];
+            for i in 0..6 {
+                f[2 * i] += t[0] * n[i] * w;
+                f[2 * i + 1] += t[1] * n[i] * w;
+            }
+        }
+        let mut conv_q: Option<(f64, [f64; 2], [[f64; 2]; 2], bool)> = None;
+        if let Some((re, c, uk, newton)) = data.convection {
+            let mut cq = [0.0; 2];
+            let mut ukq = [0.0; 2];
+            let mut g = [[0.0; 2]; 2];
+            for j in 0..6 {
+                cq[0] += c[j][0] * n[j];
+                cq[1] += c[j][1] * n[j];
+                ukq[0] += uk[j][0] * n[j];
+                ukq[1] += uk[j][1] * n[j];
+                for a in 0..2 {
+                    g[a][0] += uk[j][a] * dn[j][0];
+                    g[a][1] += uk[j][a] * dn[j][1];
+                }
+            }
+            if newton {
+                let t = [
+                    ukq[0] * g[0][0] + ukq[1] * g[0][1],
+                    ukq[0] * g[1][0] + ukq[1] * g[1][1],
+                ];
+                for i in 0..6 {
+                    f[2 * i] += re * t[0] * n[i] * w;
+                    f[2 * i + 1] += re * t[1] * n[i] * w;
+                }
+            }
+            conv_q = Some((re, cq, g, newton));
+        }
+        if !want_matrix {
+            continue;
+        }
+        // ---- matrix
+        for i in 0..6 {
+            let (dix, diy) = (dn[i][0] * w, dn[i][1] * w);
+            let ni_w = n[i] * w;
+            let r0 = (2 * i) * 15;
+            let r1 = (2 * i + 1) * 15;
+            for j in 0..6 {
+                let (djx, djy) = (dn[j][0], dn[j][1]);
+                let g = dix * djx + diy * djy;
+                // 2ε(N_j e_b):ε(N_i e_a) = δ_ab ∇Ni·∇Nj + ∂_b Ni ∂_a Nj
+                k[r0 + 2 * j] += g + dix * djx;
+                k[r0 + 2 * j + 1] += diy * djx;
+                k[r1 + 2 * j] += dix * djy;
+                k[r1 + 2 * j + 1] += g + diy * djy;
+                let mut m = data.mass_coef * ni_w * n[j];
+                if let Some((re, cq, gk, newton)) = conv_q {
+                    m += re * ni_w * (cq[0] * djx + cq[1] * djy);
+                    if newton {
+                        let nn = re * ni_w * n[j];
+                        k[r0 + 2 * j] += nn * gk[0][0];
+                        k[r0 + 2 * j + 1] += nn * gk[0][1];
+                        k[r1 + 2 * j] += nn * gk[1][0];
+                        k[r1 + 2 * j + 1] += nn * gk[1][1];
+                    }
+                }
+                k[r0 + 2 * j] += m;
+                k[r1 + 2 * j + 1] += m;
+            }
+            for kk in 0..3 {
+                let bx = -l[kk] * dix;
+                let by = -l[kk] * diy;
+                k[r0 + 12 + kk] += bx;
+                k[r1 + 12 + kk] += by;
+                k[(12 + kk) * 15 + 2 * i] += bx;
+                k[(12 + kk) * 15 + 2 * i + 1] += by;
+            }
+        }
+    }
+    min_det
+}
