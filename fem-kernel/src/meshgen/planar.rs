@@ -1,0 +1,476 @@
+//! The general core: a planar region bounded by closed, pre-discretised loops →
+//! a P2 [`TriMesh`] by spade's constrained Delaunay refinement plus a size field.
+//!
+//! # Algorithm
+//! 1. The caller's loop vertices are inserted, in order, into a constrained
+//!    Delaunay triangulation with every loop edge a constraint
+//!    (`try_bulk_load_cdt`: crossing loops are reported, not panicked on).
+//! 2. Ruppert/Chew refinement with a minimum-angle target (30° by default),
+//!    `keep_constraint_edges()` (boundary edges are never split, so every caller
+//!    vertex and edge survives exactly), `exclude_outer_faces(true)` (outside and
+//!    holes, i.e. odd winding number), a generous vertex budget, and
+//!    `refinement_complete` checked.
+//! 3. Size-field passes: every kept triangle with area above
+//!    `size_slack² · (√3/4) h(centroid)²` gets its centroid inserted, then step 2
+//!    runs again, until no triangle is too large.
+//! 4. P2 assembly: vertex-first numbering (caller's loop vertices first, in loop
+//!    order), one edge node per unique edge (the caller's node on loop edges, the
+//!    chord midpoint inside), boundary edges with the domain on their left.
+//!
+//! Input angles between consecutive loop edges below ~60° cannot be improved by
+//! refinement (the min angle there stays the input angle).
+
+use std::collections::{HashMap, HashSet};
+
+use spade::handles::{FixedFaceHandle, InnerTag};
+use spade::{
+    AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
+};
+
+use super::error::MeshError;
+use crate::mesh::{BoundaryEdge, PartId, TriMesh, EDGE_CORNERS};
+
+/// A target element size `h(x)` (edge length, same unit as the coordinates).
+pub trait SizeField {
+    /// Target edge length at `x` (finite, > 0).
+    fn size_at(&self, x: [f64; 2]) -> f64;
+    /// An upper bound of [`size_at`](Self::size_at) over the domain, if known
+    /// (lets the first refinement pass use a global maximum area).
+    fn max_size(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl<F: Fn([f64; 2]) -> f64> SizeField for F {
+    fn size_at(&self, x: [f64; 2]) -> f64 {
+        self(x)
+    }
+}
+
+/// A constant size field.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UniformSize(pub f64);
+
+impl SizeField for UniformSize {
+    fn size_at(&self, _x: [f64; 2]) -> f64 {
+        self.0
+    }
+    fn max_size(&self) -> Option<f64> {
+        Some(self.0)
+    }
+}
+
+/// A closed boundary loop, already discretised. Edge `i` runs
+/// `vertices[i] → vertices[(i+1) % n]`, its P2 node is `edge_nodes[i]` (put it ON
+/// the exact curve for an isoparametric boundary, or the chord midpoint for a
+/// straight edge) and its part is `edge_parts[i]`. Orientation is free: the
+/// region is the set of points with odd winding number over all loops, and the
+/// mesh's boundary edges are oriented domain-on-left whatever the loop order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DiscreteLoop {
+    /// Loop vertices (kept exactly, never moved or split).
+    pub vertices: Vec<[f64; 2]>,
+    /// P2 node of each loop edge.
+    pub edge_nodes: Vec<[f64; 2]>,
+    /// Part of each loop edge (index into [`PlanarDomain::parts`]).
+    pub edge_parts: Vec<PartId>,
+}
+
+impl DiscreteLoop {
+    /// Close an open chain whose last vertex coincides with its first (the last is dropped).
+    pub fn from_closed_chain(chain: &super::curve::DiscreteChain) -> Result<Self, MeshError> {
+        let n = chain.vertices.len();
+        if n < 4 {
+            return Err(MeshError::InvalidInput(format!(
+                "a closed loop needs at least 3 edges, got {}",
+                n.saturating_sub(1)
+            )));
+        }
+        let (a, b) = (chain.vertices[0], chain.vertices[n - 1]);
+        let scale = a[0].abs().max(a[1].abs()).max(f64::MIN_POSITIVE);
+        if super::curve::dist(a, b) > 1e-12 * scale.max(1e-300) && a != b {
+            return Err(MeshError::InvalidInput(format!(
+                "boundary loop does not close: starts at {a:?}, ends at {b:?}"
+            )));
+        }
+        Ok(DiscreteLoop {
+            vertices: chain.vertices[..n - 1].to_vec(),
+            edge_nodes: chain.edge_nodes.clone(),
+            edge_parts: chain.edge_parts.clone(),
+        })
+    }
+
+    /// Signed area of the loop's polygon (> 0 for counter-clockwise).
+    pub fn signed_area(&self) -> f64 {
+        let n = self.vertices.len();
+        let mut a = 0.0;
+        for i in 0..n {
+            let (p, q) = (self.vertices[i], self.vertices[(i + 1) % n]);
+            a += p[0] * q[1] - q[0] * p[1];
+        }
+        0.5 * a
+    }
+}
+
+/// A planar region: part names and boundary loops.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlanarDomain {
+    /// Boundary part names; `DiscreteLoop::edge_parts` index this list. Becomes
+    /// [`TriMesh::parts`].
+    pub parts: Vec<String>,
+    /// Boundary loops (outer boundary and holes).
+    pub loops: Vec<DiscreteLoop>,
+}
+
+/// Options of the Delaunay refinement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineOptions {
+    /// Minimum-angle target (degrees); spade guarantees termination up to ~30°.
+    pub min_angle_deg: f64,
+    /// A triangle is split when its area exceeds `size_slack² · (√3/4) h²`.
+    pub size_slack: f64,
+    /// Upper bound on the number of mesh vertices (guards against a size field
+    /// that is far too small).
+    pub max_vertices: usize,
+    /// Maximum number of size-field passes.
+    pub max_size_passes: usize,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        RefineOptions {
+            min_angle_deg: 30.0,
+            size_slack: 1.3,
+            max_vertices: 5_000_000,
+            max_size_passes: 40,
+        }
+    }
+}
+
+/// Output of [`mesh_planar_domain`].
+#[derive(Clone, Debug)]
+pub struct PlanarMesh {
+    /// The P2 mesh.
+    pub mesh: TriMesh,
+    /// Per input loop, the mesh node ids of `[vertex 0, edge node 0, vertex 1, edge node 1, …]`
+    /// in the caller's loop order.
+    pub loop_nodes: Vec<Vec<usize>>,
+}
+
+type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+
+fn equilateral_area(h: f64) -> f64 {
+    0.25 * 3f64.sqrt() * h * h
+}
+
+/// Mesh a planar region (see the module docs for the algorithm).
+pub fn mesh_planar_domain(
+    domain: &PlanarDomain,
+    size: &dyn SizeField,
+    options: &RefineOptions,
+) -> Result<PlanarMesh, MeshError> {
+    // --- validate ---
+    if domain.loops.is_empty() {
+        return Err(MeshError::InvalidInput(
+            "PlanarDomain::loops is empty: give at least the outer boundary loop".into(),
+        ));
+    }
+    let mut n_input = 0usize;
+    for (l, lp) in domain.loops.iter().enumerate() {
+        let n = lp.vertices.len();
+        if n < 3 {
+            return Err(MeshError::InvalidInput(format!(
+                "loop {l} has {n} vertices: a closed loop needs at least 3"
+            )));
+        }
+        if lp.edge_nodes.len() != n || lp.edge_parts.len() != n {
+            return Err(MeshError::InvalidInput(format!(
+                "loop {l}: {n} vertices but {} edge nodes and {} edge parts (need one per edge)",
+                lp.edge_nodes.len(),
+                lp.edge_parts.len()
+            )));
+        }
+        if let Some(p) = lp.edge_parts.iter().find(|&&p| p >= domain.parts.len()) {
+            return Err(MeshError::InvalidInput(format!(
+                "loop {l} uses part {p} but PlanarDomain::parts has only {} names",
+                domain.parts.len()
+            )));
+        }
+        if lp
+            .vertices
+            .iter()
+            .chain(&lp.edge_nodes)
+            .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
+            return Err(MeshError::InvalidInput(format!(
+                "loop {l} has a non-finite coordinate"
+            )));
+        }
+        n_input += n;
+    }
+
+    // --- constrained Delaunay triangulation of the loops ---
+    let mut points = Vec::with_capacity(n_input);
+    let mut edges = Vec::with_capacity(n_input);
+    // (min, max) spade vertex index → (loop, edge)
+    let mut loop_edge_of: HashMap<(usize, usize), (usize, usize)> = HashMap::new();
+    let mut offset = 0;
+    for (l, lp) in domain.loops.iter().enumerate() {
+        let n = lp.vertices.len();
+        for (i, p) in lp.vertices.iter().enumerate() {
+            points.push(Point2::new(p[0], p[1]));
+            let (a, b) = (offset + i, offset + (i + 1) % n);
+            edges.push([a, b]);
+            loop_edge_of.insert((a.min(b), a.max(b)), (l, i));
+        }
+        offset += n;
+    }
+    let mut conflicts = Vec::new();
+    let mut cdt = Cdt::try_bulk_load_cdt(points, edges, |e| conflicts.push(e))
+        .map_err(|e| MeshError::InvalidInput(format!("spade rejected the loop vertices: {e:?}")))?;
+    if cdt.num_vertices() != n_input {
+        return Err(MeshError::SelfIntersecting(format!(
+            "{} of the {n_input} loop vertices coincide with others: loops must not touch",
+            n_input - cdt.num_vertices()
+        )));
+    }
+    if !conflicts.is_empty() {
+        return Err(MeshError::SelfIntersecting(format!(
+            "{} loop edges cross other loop edges (first: vertices {:?}): loops must not \
+             cross themselves or each other (is the particle inside the channel?)",
+            conflicts.len(),
+            conflicts[0]
+        )));
+    }
+
+    // --- refinement + size passes ---
+    let mut base = RefinementParameters::<f64>::new()
+        .with_angle_limit(AngleLimit::from_deg(options.min_angle_deg))
+        .keep_constraint_edges()
+        .exclude_outer_faces(true);
+    if let Some(hmax) = size.max_size() {
+        base = base.with_max_allowed_area(options.size_slack.powi(2) * equilateral_area(hmax));
+    }
+    let slack2 = options.size_slack * options.size_slack;
+    let mut excluded: HashSet<FixedFaceHandle<InnerTag>>;
+    let mut pass = 0;
+    loop {
+        let budget = options.max_vertices.saturating_sub(cdt.num_vertices());
+        let result = cdt.refine(base.clone().with_max_additional_vertices(budget));
+        if !result.refinement_complete {
+            return Err(MeshError::RefinementIncomplete(format!(
+                "Delaunay refinement hit the vertex budget ({} vertices, \
+                 RefineOptions::max_vertices = {}): raise max_vertices, lower min_angle_deg, \
+                 or coarsen the size field",
+                cdt.num_vertices(),
+                options.max_vertices
+            )));
+        }
+        excluded = result.excluded_faces.into_iter().collect();
+        let mut new_points = Vec::new();
+        for f in cdt.inner_faces() {
+            if excluded.contains(&f.fix()) {
+                continue;
+            }
+            let [a, b, c] = f.positions();
+            let cen = [(a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0];
+            let h = size.size_at(cen);
+            if !(h.is_finite() && h > 0.0) {
+                return Err(MeshError::InvalidInput(format!(
+                    "size field returned {h} at {cen:?}: it must be finite and positive"
+                )));
+            }
+            if f.area() > slack2 * equilateral_area(h) {
+                new_points.push(Point2::new(cen[0], cen[1]));
+            }
+        }
+        tracing::debug!(
+            pass,
+            vertices = cdt.num_vertices(),
+            too_large = new_points.len(),
+            "meshgen size pass"
+        );
+        if new_points.is_empty() {
+            break;
+        }
+        if pass >= options.max_size_passes {
+            tracing::warn!(
+                remaining = new_points.len(),
+                "meshgen: size field not reached after {} passes",
+                options.max_size_passes
+            );
+            break;
+        }
+        if cdt.num_vertices() + new_points.len() > options.max_vertices {
+            return Err(MeshError::RefinementIncomplete(format!(
+                "the size field needs more than RefineOptions::max_vertices = {} vertices: \
+                 raise it or coarsen the size field",
+                options.max_vertices
+            )));
+        }
+        for p in new_points {
+            cdt.insert(p).map_err(|e| {
+                MeshError::InvalidInput(format!("spade could not insert a vertex: {e:?}"))
+            })?;
+        }
+        pass += 1;
+    }
+
+    // --- P2 mesh ---
+    let mut vertex_id = vec![usize::MAX; cdt.num_vertices()];
+    let mut tris: Vec<[usize; 3]> = Vec::with_capacity(cdt.num_inner_faces());
+    for f in cdt.inner_faces() {
+        if excluded.contains(&f.fix()) {
+            continue;
+        }
+        let v = f.vertices();
+        tris.push([v[0].fix().index(), v[1].fix().index(), v[2].fix().index()]);
+    }
+    if tris.is_empty() {
+        return Err(MeshError::InvalidInput(
+            "the loops enclose no area (every triangle is outside): check the loops".into(),
+        ));
+    }
+    // Loop vertices first in loop order (their spade index is their input index).
+    let mut nodes: Vec<[f64; 2]> = Vec::with_capacity(4 * cdt.num_vertices());
+    for t in &tris {
+        for &s in t {
+            if vertex_id[s] == usize::MAX {
+                vertex_id[s] = 0; // mark used
+            }
+        }
+    }
+    for (s, v) in cdt.vertices().enumerate() {
+        if vertex_id[s] != usize::MAX {
+            vertex_id[s] = nodes.len();
+            let p = v.position();
+            nodes.push([p.x, p.y]);
+        }
+    }
+    let n_vertices = nodes.len();
+    if let Some(s) = (0..n_input).find(|&s| vertex_id[s] == usize::MAX) {
+        return Err(MeshError::InvalidInput(format!(
+            "loop vertex {s} at {:?} is not part of the meshed region: loops must bound the \
+             region (outer boundary around, holes inside, no stray loops)",
+            nodes.get(s)
+        )));
+    }
+    // Spade index → mesh vertex is monotone over the loop vertices, and loop vertices are the
+    // first n_input spade vertices, so mesh vertex s = s for s < n_input.
+    let mut edge_node: HashMap<(usize, usize), usize> = HashMap::with_capacity(3 * tris.len());
+    let mut elements = Vec::with_capacity(tris.len());
+    let mut boundary_found: Vec<Option<BoundaryEdge>> = vec![None; n_input];
+    let mut loop_edge_slot = vec![usize::MAX; n_input]; // global loop edge → edge node id
+    let loop_start: Vec<usize> = domain
+        .loops
+        .iter()
+        .scan(0, |acc, l| {
+            let s = *acc;
+            *acc += l.vertices.len();
+            Some(s)
+        })
+        .collect();
+    for (e, t) in tris.iter().enumerate() {
+        let c = [vertex_id[t[0]], vertex_id[t[1]], vertex_id[t[2]]];
+        let mut el = [c[0], c[1], c[2], 0, 0, 0];
+        for (k, &(i0, i1)) in EDGE_CORNERS.iter().enumerate() {
+            let (sa, sb) = (t[i0], t[i1]);
+            let key = (sa.min(sb), sa.max(sb));
+            let id = *edge_node.entry(key).or_insert_with(|| {
+                let id = nodes.len();
+                match loop_edge_of.get(&key) {
+                    Some(&(l, i)) => nodes.push(domain.loops[l].edge_nodes[i]),
+                    None => {
+                        let (p, q) = (nodes[c[i0]], nodes[c[i1]]);
+                        nodes.push([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]);
+                    }
+                }
+                id
+            });
+            el[3 + k] = id;
+            if let Some(&(l, i)) = loop_edge_of.get(&key) {
+                let g = loop_start[l] + i;
+                if boundary_found[g].is_some() {
+                    return Err(MeshError::InvalidInput(format!(
+                        "loop {l} edge {i} has the region on both sides: loops must not \
+                         overlap or lie inside the region"
+                    )));
+                }
+                loop_edge_slot[g] = id;
+                boundary_found[g] = Some(BoundaryEdge {
+                    nodes: [c[i0], c[i1], id],
+                    part: domain.loops[l].edge_parts[i],
+                    element: e,
+                    local_edge: k,
+                });
+            }
+        }
+        elements.push(el);
+    }
+    let mut boundary = Vec::with_capacity(n_input);
+    for (g, b) in boundary_found.into_iter().enumerate() {
+        match b {
+            Some(b) => boundary.push(b),
+            None => {
+                return Err(MeshError::InvalidInput(format!(
+                    "loop edge {g} (global numbering) bounds no triangle: check loop nesting"
+                )))
+            }
+        }
+    }
+    // Every mesh edge with one element must be a loop edge.
+    let mut count: HashMap<(usize, usize), u8> = HashMap::with_capacity(edge_node.len());
+    for t in &tris {
+        for &(i0, i1) in &EDGE_CORNERS {
+            let key = (t[i0].min(t[i1]), t[i0].max(t[i1]));
+            *count.entry(key).or_insert(0) += 1;
+        }
+    }
+    if let Some((k, _)) = count
+        .iter()
+        .find(|(k, &c)| c == 1 && !loop_edge_of.contains_key(k))
+    {
+        return Err(MeshError::InvalidInput(format!(
+            "the mesh has a free edge {k:?} that is on no loop: loops do not enclose the region"
+        )));
+    }
+    let loop_nodes = domain
+        .loops
+        .iter()
+        .enumerate()
+        .map(|(l, lp)| {
+            (0..lp.vertices.len())
+                .flat_map(|i| {
+                    let g = loop_start[l] + i;
+                    [vertex_id[g], loop_edge_slot[g]]
+                })
+                .collect()
+        })
+        .collect();
+    // Renumber edge nodes? They are already after all vertices (vertex-first).
+    let mesh = TriMesh {
+        nodes,
+        n_vertices,
+        elements,
+        boundary,
+        parts: domain.parts.clone(),
+    };
+    mesh.validate().map_err(MeshError::InvalidInput)?;
+    check_not_inverted(&mesh)?;
+    Ok(PlanarMesh { mesh, loop_nodes })
+}
+
+/// Error if any element has a non-positive P2 Jacobian at its sample points.
+pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
+    for e in 0..mesh.n_elements() {
+        let d = crate::quality::min_relative_det_j(&mesh.element_coords(e));
+        if !(d > 0.0) {
+            return Err(MeshError::InvertedElement(format!(
+                "element {e} (corners {:?}) has relative det J = {d:.3e} ≤ 0: the boundary \
+                 is too coarse for its curvature; refine h near curved boundaries",
+                mesh.corner_coords(e)
+            )));
+        }
+    }
+    Ok(())
+}
