@@ -21,12 +21,10 @@
 //! once in [`HarmonicExtension::new`]; each [`HarmonicExtension::extend`] is one
 //! sparse product for the right-hand side plus one back-substitution per component.
 
-use std::sync::Arc;
-
-use fem_kernel::element::P2Element;
 use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
 use fem_kernel::mesh::TriMesh;
-use fem_kernel::sparse::{CscMatrix, SparsityPattern};
+use fem_kernel::scalar::ScalarAssembler;
+use fem_kernel::sparse::CscMatrix;
 
 use crate::error::MeshMotionError;
 
@@ -174,28 +172,14 @@ impl HarmonicExtension {
         let chi = params.stiffening_exponent;
         let stiffness: Vec<f64> = areas.iter().map(|a| (a_max / a).powf(chi)).collect();
 
-        // Assemble K = Σ_e k_e ∫ ∇Nᵢ·∇Nⱼ (one scalar P2 Laplacian for both components).
-        let cliques: Vec<&[usize]> = mesh.elements.iter().map(|c| c.as_slice()).collect();
-        let pattern = Arc::new(SparsityPattern::from_cliques(n, cliques.iter().copied()));
-        let scatter = pattern.scatter_map(cliques.iter().copied());
-        let mut k_full = CscMatrix::zeros(pattern.clone());
-        let mut el = P2Element::new(2);
-        let mut local = [0.0; 36];
-        for e in 0..mesh.elements.len() {
-            el.reinit(&mesh.element_coords(e));
-            local.iter_mut().for_each(|v| *v = 0.0);
-            for q in 0..el.n_q() {
-                let w = stiffness[e] * el.jxw[q];
-                for i in 0..6 {
-                    let gi = el.dn[q][i];
-                    for j in 0..6 {
-                        let gj = el.dn[q][j];
-                        local[i * 6 + j] += w * (gi[0] * gj[0] + gi[1] * gj[1]);
-                    }
-                }
-            }
-            k_full.add_local(&scatter, e, &local);
-        }
+        // K = Σ_e k_e ∫ ∇Nᵢ·∇Nⱼ (one scalar P2 Laplacian for both components), with
+        // the kernel's scalar assembler (degree-4 rule: exact on affine elements).
+        let mut assembler = ScalarAssembler::new(mesh, 4);
+        let mut k_full = assembler.new_matrix();
+        assembler
+            .add_diffusion(&mesh.nodes, |e, _| stiffness[e], &mut k_full)
+            .map_err(|e| MeshMotionError::BadMesh(format!("harmonic extension assembly: {e}")))?;
+        let pattern = assembler.pattern().clone();
 
         // Dirichlet sets: x: interface + fixed; y: interface + fixed + sliding.
         let mut iface_index = vec![u32::MAX; n];

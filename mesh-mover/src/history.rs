@@ -63,12 +63,13 @@ impl PositionHistory {
         match (scheme, self.levels.get(1)) {
             (MeshVelocityScheme::Bdf2, Some(xm)) if self.previous_dt > 0.0 => {
                 let w = dt / self.previous_dt;
+                // a xⁿ⁺¹ + b xⁿ + c xⁿ⁻¹ with a + b + c = 0, written with differences
+                // so that a resting node has exactly zero velocity.
                 let a = (1.0 + 2.0 * w) / (1.0 + w) / dt;
-                let b = -(1.0 + w) / dt;
                 let c = w * w / (1.0 + w) / dt;
                 for i in 0..out.len() {
                     for d in 0..2 {
-                        out[i][d] = a * x_new[i][d] + b * xn[i][d] + c * xm[i][d];
+                        out[i][d] = a * (x_new[i][d] - xn[i][d]) + c * (xm[i][d] - xn[i][d]);
                     }
                 }
             }

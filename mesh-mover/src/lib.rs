@@ -5,7 +5,7 @@
 //! | [`harmonic`] | [`HarmonicExtension`]: −∇·(k∇d) = 0 on the reference mesh, Jacobian-stiffened, factorised once per reference mesh | §1 mesh displacement |
 //! | [`window`] | particle-following window of a straight channel; particle area and centroid | §4 |
 //! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | §1 ALE |
-//! | [`quality`] | minimum angle and a provable P2 Jacobian lower bound; P2 areas | §4 |
+//! | [`geometry`] | exact P2 element and mesh areas (quality itself: [`fem_kernel::quality`]) | §4 |
 //! | [`transfer`] | point location in P2 meshes and nodal field transfer ([`NodalTransfer`], [`transfer()`]) | §4 |
 //! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | contracts |
 //! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | §4 |
@@ -13,20 +13,23 @@
 //! Units: positions and displacements m, velocities m/s, times s.
 
 pub mod error;
+pub mod geometry;
 pub mod harmonic;
 pub mod history;
 pub mod motion;
-pub mod quality;
+pub mod remesh;
 pub mod transfer;
 pub mod window;
 
 pub use error::MeshMotionError;
+pub use fem_kernel::quality::MeshQuality;
+pub use geometry::{p2_element_area, p2_mesh_area};
 pub use harmonic::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
 pub use history::{MeshVelocityScheme, PositionHistory};
 pub use motion::{
     FluidRemesher, MeshMotion, MeshMotionParams, MeshUpdate, PartNames, QualityPolicy,
     RemeshReport, RemeshReportSummary,
 };
-pub use quality::{mesh_quality, mesh_quality_with_coords, p2_mesh_area, MeshQuality};
+pub use remesh::KernelRemesher;
 pub use transfer::{transfer, NodalTransfer, PointLocator, TransferError};
 pub use window::{enclosed_area_centroid, ChannelWindow, WindowMode};

@@ -23,9 +23,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::MeshMotionError;
 use crate::harmonic::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
 use crate::history::{MeshVelocityScheme, PositionHistory};
-use crate::quality::{mesh_quality_with_coords, MeshQuality};
 use crate::transfer::NodalTransfer;
 use crate::window::{enclosed_area_centroid, ChannelWindow, WindowMode};
+use fem_kernel::quality::{mesh_quality_at, MeshQuality};
 
 /// Regenerates the fluid mesh of a channel window around a fixed interface loop.
 ///
@@ -49,9 +49,9 @@ pub trait FluidRemesher: Send {
 pub struct QualityPolicy {
     /// Remesh when the smallest corner angle of the moved mesh falls below this (degrees).
     pub min_angle_deg: f64,
-    /// Remesh when the smallest scaled Jacobian (lower bound, 1 = straight element)
+    /// Remesh when the smallest relative `det J` (kernel quality; 1 = straight element)
     /// falls below this (dimensionless; an inverted element is always below).
-    pub min_scaled_jacobian: f64,
+    pub min_relative_det_j: f64,
     /// Remeshing enabled; when false a quality drop is only logged and an inverted
     /// mesh is an error.
     pub remesh: bool,
@@ -61,7 +61,7 @@ impl Default for QualityPolicy {
     fn default() -> Self {
         QualityPolicy {
             min_angle_deg: 12.0,
-            min_scaled_jacobian: 0.2,
+            min_relative_det_j: 0.2,
             remesh: true,
         }
     }
@@ -81,7 +81,7 @@ pub struct PartNames {
 impl Default for PartNames {
     fn default() -> Self {
         PartNames {
-            walls: vec!["walls".into()],
+            walls: vec!["wall_bottom".into(), "wall_top".into()],
             openings: vec!["inlet".into(), "outlet".into()],
             interface: "interface".into(),
         }
@@ -116,7 +116,7 @@ impl Default for MeshMotionParams {
 }
 
 /// One remesh, as reported to the user and handed to the fluid solver.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug)]
 pub struct RemeshReport {
     /// Time at which the remesh happened (s): the end time of the step being computed.
     pub time: f64,
@@ -192,7 +192,7 @@ pub struct MeshMotion {
 }
 
 /// The statistics of a [`RemeshReport`] without the mesh (kept for the whole run).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RemeshReportSummary {
     /// Time of the remesh (s).
     pub time: f64,
@@ -268,12 +268,12 @@ impl MeshMotion {
                 params.quality.min_angle_deg
             )));
         }
-        if !(params.quality.min_scaled_jacobian.is_finite()
-            && params.quality.min_scaled_jacobian < 1.0)
+        if !(params.quality.min_relative_det_j.is_finite()
+            && params.quality.min_relative_det_j < 1.0)
         {
             return Err(MeshMotionError::BadParameter(format!(
-                "quality.min_scaled_jacobian = {} must be finite and below 1 (e.g. 0.2)",
-                params.quality.min_scaled_jacobian
+                "quality.min_relative_det_j = {} must be finite and below 1 (e.g. 0.2)",
+                params.quality.min_relative_det_j
             )));
         }
         let walls: Vec<&str> = params.parts.walls.iter().map(|s| s.as_str()).collect();
@@ -293,7 +293,7 @@ impl MeshMotion {
             )));
         }
         let extension = HarmonicExtension::new(&mesh, &boundary, params.extension)?;
-        let quality = mesh_quality_with_coords(&mesh, &mesh.nodes);
+        let quality = mesh_quality_at(&mesh, &mesh.nodes);
         let n = mesh.nodes.len();
         let remesher = if params.quality.remesh {
             remesher
@@ -401,12 +401,12 @@ impl MeshMotion {
         for (&n, p) in self.interface_nodes.iter().zip(interface_positions) {
             self.coords[n] = *p;
         }
-        self.quality = mesh_quality_with_coords(&self.reference, &self.coords);
+        self.quality = mesh_quality_at(&self.reference, &self.coords);
         let t_move = t0.elapsed().as_secs_f64();
         let policy = self.params.quality;
         let poor = self.quality.n_inverted > 0
             || self.quality.min_angle_deg < policy.min_angle_deg
-            || self.quality.min_scaled_jacobian < policy.min_scaled_jacobian;
+            || self.quality.min_relative_det_j < policy.min_relative_det_j;
         let mut remeshed = None;
         if poor {
             if self.remesher.is_some() {
@@ -414,10 +414,7 @@ impl MeshMotion {
             } else if self.quality.n_inverted > 0 {
                 return Err(MeshMotionError::Inverted {
                     n_inverted: self.quality.n_inverted,
-                    detail: format!(
-                        "min scaled Jacobian {:.3e}",
-                        self.quality.min_scaled_jacobian
-                    ),
+                    detail: format!("min relative det J {:.3e}", self.quality.min_relative_det_j),
                 });
             } else {
                 tracing::warn!(
@@ -436,7 +433,7 @@ impl MeshMotion {
         tracing::debug!(
             window_offset = self.window_offset,
             min_angle_deg = self.quality.min_angle_deg,
-            min_scaled_jacobian = self.quality.min_scaled_jacobian,
+            min_relative_det_j = self.quality.min_relative_det_j,
             seconds_move = t_move,
             seconds_total = t0.elapsed().as_secs_f64(),
             "mesh update"
@@ -480,7 +477,7 @@ impl MeshMotion {
                 )));
             }
         }
-        let new_quality = mesh_quality_with_coords(&mesh, &mesh.nodes);
+        let new_quality = mesh_quality_at(&mesh, &mesh.nodes);
         if new_quality.n_inverted > 0 {
             return Err(MeshMotionError::Remesh(format!(
                 "the new mesh has {} inverted elements",

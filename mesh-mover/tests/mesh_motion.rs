@@ -1,0 +1,253 @@
+//! Mesh-mover scenarios on the seed geometry (channel 100 µm × 50 µm, capsule
+//! 12 µm × 2 µm at (−20 µm, 0)).
+//!
+//! * zero interface displacement leaves the mesh unchanged (bit-exact) with zero
+//!   mesh velocity;
+//! * a rigid streamwise translation is carried by the window alone: every node
+//!   moves by the same offset and the mesh velocity is uniform;
+//! * a linear field is transferred exactly across a remesh (interpolation on the
+//!   old mesh by point location + P2 evaluation);
+//! * the capsule prescribed to rotate by 90° and translate by 40 µm in 200 steps:
+//!   no inverted element after any step, min angle ≥ 15° after every remesh, the
+//!   interface positions identical to the prescribed ones, and
+//!   fluid area + particle area = window area (P2 areas, 1e-8 relative).
+
+mod common;
+
+use mesh_mover::{
+    enclosed_area_centroid, p2_mesh_area, KernelRemesher, MeshMotion, MeshMotionParams,
+    MeshVelocityScheme, NodalTransfer, WindowMode,
+};
+
+fn rigid(points: &[[f64; 2]], centre: [f64; 2], angle: f64, shift: [f64; 2]) -> Vec<[f64; 2]> {
+    let (s, c) = angle.sin_cos();
+    points
+        .iter()
+        .map(|p| {
+            let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+            [
+                centre[0] + c * dx - s * dy + shift[0],
+                centre[1] + s * dx + c * dy + shift[1],
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn zero_interface_displacement_leaves_the_mesh_unchanged() {
+    let (mesh, iface) = common::seed_capsule_mesh(90.0).unwrap();
+    let x_iface: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
+    let mut motion =
+        MeshMotion::new(mesh.clone(), iface, MeshMotionParams::default(), None).unwrap();
+    for _ in 0..3 {
+        let up = motion.update(&x_iface, 1e-4).unwrap();
+        assert!(up.remeshed.is_none());
+        assert_eq!(up.window_offset, 0.0);
+        // Bit-exact: zero right-hand side gives an exactly zero extension.
+        assert_eq!(up.coords, mesh.nodes);
+        assert!(up.mesh_velocity.iter().all(|w| *w == [0.0, 0.0]));
+        motion.accept_step().unwrap();
+    }
+}
+
+/// The window follows the centroid: a pure x-translation of the particle moves
+/// every node by the same offset, so the extension carries nothing and the mesh
+/// velocity is uniform (BDF2 of a linear path is exact).
+#[test]
+fn streamwise_translation_is_carried_by_the_window() {
+    let (mesh, iface) = common::seed_capsule_mesh(60.0).unwrap();
+    let x_iface: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
+    let mut motion =
+        MeshMotion::new(mesh.clone(), iface, MeshMotionParams::default(), None).unwrap();
+    let (dt, u) = (1e-4, 3.5e-4); // 0.1 ms steps at 354 µm/s (the seed's U0)
+    for n in 1..=4 {
+        let s = u * dt * n as f64;
+        let pos = rigid(&x_iface, [0.0, 0.0], 0.0, [s, 0.0]);
+        let up = motion.update(&pos, dt).unwrap();
+        // Centroid offset s up to round-off of the Green's-theorem integral.
+        assert!(
+            (up.window_offset - s).abs() < 1e-9 * 20e-6,
+            "offset {} vs {s}",
+            up.window_offset
+        );
+        let so = up.window_offset;
+        for (x, x0) in up.coords.iter().zip(&mesh.nodes) {
+            // Interface nodes take the prescribed positions (x0 + s), the rest x0 + s_offset.
+            assert!((x[0] - x0[0] - so).abs() < 1e-12 * 50e-6 + (s - so).abs());
+            assert!((x[1] - x0[1]).abs() < 1e-18 + 1e-12 * (s - so).abs() / 1e-6);
+        }
+        for w in &up.mesh_velocity {
+            assert!(
+                (w[0] - u).abs() < 1e-6 * u && w[1].abs() < 1e-6 * u,
+                "{w:?}"
+            );
+        }
+        motion.accept_step().unwrap();
+    }
+}
+
+/// Transfer of a linear field f(x, y) = 3 − 2e5·x + 7e5·y from the seed mesh to a
+/// mesh generated around a rotated copy of the interface: P2 isoparametric
+/// interpolation reproduces linear fields, so the error is round-off.
+#[test]
+fn linear_field_transferred_exactly_across_a_remesh() {
+    let (mesh, iface) = common::seed_capsule_mesh(90.0).unwrap();
+    let x_iface: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
+    // Move with the extension (a small rotation), then remesh the moved domain.
+    let mut params = MeshMotionParams::default();
+    params.quality.min_angle_deg = 59.0; // force a remesh on the first update
+    let mut motion = MeshMotion::new(
+        mesh.clone(),
+        iface,
+        params,
+        Some(Box::new(KernelRemesher::new(common::seed_sizing()))),
+    )
+    .unwrap();
+    let pos = rigid(&x_iface, [-20e-6, 0.0], 5f64.to_radians(), [0.0, 0.3e-6]);
+    let old_moved = {
+        // Positions of the old mesh before the remesh: rerun without remesher.
+        let mut p = MeshMotionParams::default();
+        p.quality.remesh = false;
+        let mut m =
+            MeshMotion::new(mesh.clone(), motion.interface_nodes().to_vec(), p, None).unwrap();
+        m.update(&pos, 1e-4).unwrap().coords
+    };
+    let up = motion.update(&pos, 1e-4).unwrap();
+    let report = up.remeshed.expect("the threshold forces a remesh");
+    assert_ne!(report.mesh.elements.len(), 0);
+    let f = |x: [f64; 2]| [3.0 - 2e5 * x[0] + 7e5 * x[1], -1.0 + 4e5 * x[0]];
+    let field: Vec<[f64; 2]> = old_moved.iter().map(|&x| f(x)).collect();
+    let moved = report.transfer.apply(&field).unwrap();
+    let mut max_err: f64 = 0.0;
+    for (v, x) in moved.iter().zip(&report.mesh.nodes) {
+        let e = f(*x);
+        max_err = max_err.max((v[0] - e[0]).abs()).max((v[1] - e[1]).abs());
+    }
+    // |f| ~ 10: 1e-10 absolute is round-off of the Newton inversion (tol 1e-14 rel).
+    assert!(max_err < 1e-10, "max error {max_err:e}");
+    assert_eq!(
+        report.transfer.n_outside, 0,
+        "every new node lies in the old mesh"
+    );
+    // The same weights applied to the old coordinates give the new coordinates
+    // (coordinates are a linear field): 1e-15 m is 1e-10 of the channel size.
+    let xs = report.transfer.apply(&old_moved).unwrap();
+    for (a, b) in xs.iter().zip(&report.mesh.nodes) {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-15 && (a[1] - b[1]).abs() < 1e-15,
+            "{a:?} vs {b:?}"
+        );
+    }
+    // Direct use on two unrelated meshes (60° and 90° capsules): nodes of the 90°
+    // mesh farther than 7 µm from the centre lie in both fluid domains (the capsule
+    // half-length is 6 µm); those must be reproduced exactly.
+    let (mesh60, _) = common::seed_capsule_mesh(60.0).unwrap();
+    let t = NodalTransfer::new(&mesh60, &mesh60.nodes, &mesh.nodes).unwrap();
+    let g: Vec<f64> = mesh60.nodes.iter().map(|&x| f(x)[0]).collect();
+    let gi = t.apply_scalar(&g).unwrap();
+    let mut checked = 0;
+    for (k, (&v, x)) in gi.iter().zip(&mesh.nodes).enumerate() {
+        if (x[0] + 20e-6).hypot(x[1]) > 7e-6 {
+            assert!(
+                (v - f(*x)[0]).abs() < 1e-10,
+                "node {k}: {v} vs {}",
+                f(*x)[0]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+    assert!(
+        t.n_outside > 0,
+        "nodes inside the 60° capsule are outside mesh60"
+    );
+}
+
+/// Issue 5's capsule scenario: rotate by 90° and translate by 40 µm in 200 steps.
+#[test]
+fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
+    let (mesh, iface) = common::seed_capsule_mesh(90.0).unwrap();
+    let x_ref: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
+    let n_iface = iface.len();
+    let channel = common::seed_channel();
+    let params = MeshMotionParams {
+        scheme: MeshVelocityScheme::Bdf2,
+        window: WindowMode::FollowParticle,
+        ..Default::default()
+    };
+    let mut motion = MeshMotion::new(
+        mesh,
+        iface,
+        params,
+        Some(Box::new(KernelRemesher::new(common::seed_sizing()))),
+    )
+    .unwrap();
+    let (n_steps, dt) = (200, 0.5e-3);
+    let centre = [-20e-6, 0.0];
+    let mut n_remesh = 0;
+    let mut worst_angle_after_remesh: f64 = 90.0;
+    let mut worst_angle_any: f64 = 90.0;
+    let mut worst_area_err: f64 = 0.0;
+    let mut pos = x_ref.clone();
+    for n in 1..=n_steps {
+        let f = n as f64 / n_steps as f64;
+        pos = rigid(
+            &x_ref,
+            centre,
+            -std::f64::consts::FRAC_PI_2 * f,
+            [40e-6 * f, 0.0],
+        );
+        let up = motion.update(&pos, dt).unwrap();
+        assert_eq!(up.quality.n_inverted, 0, "step {n}: inverted elements");
+        worst_angle_any = worst_angle_any.min(up.quality.min_angle_deg);
+        if let Some(r) = &up.remeshed {
+            n_remesh += 1;
+            worst_angle_after_remesh = worst_angle_after_remesh.min(r.new_quality.min_angle_deg);
+            assert!(
+                r.new_quality.min_angle_deg >= 15.0,
+                "step {n}: new mesh min angle {}",
+                r.new_quality.min_angle_deg
+            );
+            assert_eq!(r.interface_nodes.len(), n_iface);
+            assert_eq!(r.transfer.n_outside, 0, "step {n}: transfer extrapolated");
+        }
+        // Interface node coordinates identical to the prescribed ones.
+        let nodes = motion.interface_nodes();
+        assert_eq!(nodes.len(), n_iface);
+        for (k, &node) in nodes.iter().enumerate() {
+            assert_eq!(up.coords[node], pos[k], "step {n}: interface node {k}");
+        }
+        // Area conservation (P2 areas): fluid + particle = window.
+        let mesh_now = motion.current_mesh();
+        let fluid_area = p2_mesh_area(&mesh_now, &mesh_now.nodes);
+        let (particle_area, _) = motion.particle_area_centroid(&pos);
+        let err = (fluid_area + particle_area - channel.area()).abs() / channel.area();
+        worst_area_err = worst_area_err.max(err);
+        assert!(err < 1e-8, "step {n}: area error {err:e}");
+        motion.accept_step().unwrap();
+    }
+    // Final particle: centroid moved by 40 µm, window followed.
+    let segs_area = motion.particle_area_centroid(&pos);
+    assert!((segs_area.1[0] - 20e-6).abs() < 1e-12, "{:?}", segs_area.1);
+    assert!((motion.window_offset() - 40e-6).abs() < 1e-12);
+    let _ = enclosed_area_centroid;
+    println!(
+        "capsule 90° + 40 µm in {n_steps} steps: {n_remesh} remeshes, min angle after remesh {worst_angle_after_remesh:.2}°, \
+         min angle over all steps {worst_angle_any:.2}°, max area error {worst_area_err:.2e}"
+    );
+    for r in motion.remesh_history() {
+        println!(
+            "  remesh t = {:.1} ms (step {}): min angle {:.2}° -> {:.2}°, rel det J {:.3} -> {:.3}, elements {} -> {}, {:.0} ms",
+            1e3 * r.time,
+            r.step,
+            r.old_quality.min_angle_deg,
+            r.new_quality.min_angle_deg,
+            r.old_quality.min_relative_det_j,
+            r.new_quality.min_relative_det_j,
+            r.old_elements,
+            r.new_elements,
+            1e3 * r.seconds
+        );
+    }
+    assert!(n_remesh >= 1, "90° of rotation needs at least one remesh");
+}
