@@ -7,6 +7,7 @@
 //! | [`channel`] | channel ± particle (capsule, circle, ellipse): conforming fluid and solid meshes, interface map, mirror-symmetric option, remeshing around a deformed interface |
 //! | [`mirror`] | reflect a half mesh about a horizontal line (exactly symmetric meshes) |
 //! | [`structured`] | mapped structured meshes of quadrilateral patches (benchmarks such as Cook's membrane and the Turek–Hron beam) |
+pub mod bench;
 pub mod channel;
 pub mod curve;
 pub mod error;
