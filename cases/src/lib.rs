@@ -1,1 +1,47 @@
-//! cases
+//! `cases`: scenes, the wiring of the ekfsi solvers to the coupler, outputs, and the `ekfsi`
+//! command-line program.
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`scene`] | scene files (TOML, SI units), defaults, validation with field-naming messages |
+//! | [`effects`] | the effect vocabulary (DESIGN.md §6) and the effect report (Re, Ca, DEP ratio, 2a/d) |
+//! | [`shape`] | shape metrics from boundary nodes: centroid, long-axis angle, bend, stretch ratio |
+//! | [`raster`] | a small rasteriser (lines, polygons, colour maps, bitmap-font axes) writing PNG |
+//! | [`plots`] | the pictures: outlines at times, curves (velocity vs field), flow field |
+//! | [`output`] | atomic writes, CSV tables, run-folder rules (`--force`, `--resume`) |
+//! | [`runner`] | the time-window driver: retries with dt/2, checkpoints, progress, series.csv |
+//! | [`gmsh`] | readability check of a scene's Gmsh mesh |
+//! | [`library`] | the scenes shipped in `cases/scenes/` (one per seed figure member) |
+
+pub mod bench;
+pub mod cli;
+pub mod effects;
+pub mod figures;
+pub mod fsi;
+pub mod gmsh;
+pub mod library;
+pub mod output;
+pub mod plots;
+pub mod raster;
+pub mod runner;
+pub mod scene;
+pub mod shape;
+pub mod sweep;
+
+/// Testing aid: `EKFSI_STOP_AFTER_CHECKPOINTS=n` makes `ekfsi run` stop right after its n-th
+/// checkpoint without final outputs, as a killed run would leave its folder (for resume tests).
+pub fn testing_stop_after() -> Option<usize> {
+    std::env::var("EKFSI_STOP_AFTER_CHECKPOINTS")
+        .ok()?
+        .trim()
+        .parse()
+        .ok()
+}
+
+/// Peak resident memory of this process (VmHWM), bytes, where /proc provides it.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}

@@ -1,0 +1,286 @@
+//! The `ekfsi` command line (clap). Exit codes: 0 success, 1 a run that could not finish,
+//! 2 bad input (scene, flags, folder): nothing written.
+
+use crate::effects::EffectReport;
+use crate::output::FolderMode;
+use crate::runner::{RunError, RunOptions};
+use crate::scene::{Scene, DEFAULT_SCENE_TOML};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+
+/// Exit code for bad input.
+pub const EXIT_INPUT: i32 = 2;
+/// Exit code for a run that could not finish.
+pub const EXIT_FAILED: i32 = 1;
+
+#[derive(Parser, Debug)]
+#[command(name = "ekfsi", version, about = "Partitioned fluid-structure-interaction co-simulation: a soft particle in electrokinetic flow with the Maxwell stress (DEP).", long_about = None)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug, -vvv trace); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a coupled simulation (no SCENE: the built-in default, seed fig. 7b).
+    Run {
+        /// Scene file (TOML); `ekfsi scene --template` prints a commented one.
+        scene: Option<PathBuf>,
+        /// Output folder (default: the scene's output.folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing run folder.
+        #[arg(long, conflicts_with = "resume")]
+        force: bool,
+        /// Continue a run from its folder's checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Validate a scene and print its effect report.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+    /// Print the commented default scene (`--template`) or list the shipped scenes.
+    Scene {
+        /// Print the commented full scene (the seed's fig. 7b).
+        #[arg(long)]
+        template: bool,
+        /// List the scenes shipped in cases/scenes/.
+        #[arg(long)]
+        list: bool,
+        /// Print a shipped scene by name.
+        #[arg(long)]
+        show: Option<String>,
+    },
+    /// Run one member per value of a scene key, in parallel where cores allow.
+    Sweep {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// key=v1,v2,... with a dotted key, e.g. solid.shear_modulus=12.5,25,50.
+        #[arg(long, required = true)]
+        vary: String,
+        /// Sweep folder (one subfolder per member plus summary.csv).
+        #[arg(long, default_value = "ekfsi-sweep")]
+        out: PathBuf,
+        /// Overwrite an existing sweep folder.
+        #[arg(long)]
+        force: bool,
+        /// Members run at once (default: cores / 1, at most 2 here).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// No progress bars.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Reproduce seed figure N (2-12) from the shipped scenes, writing its picture.
+    Figure {
+        /// Figure number, 2..=12.
+        n: u32,
+        /// Output folder (default: figureN).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite existing member folders.
+        #[arg(long)]
+        force: bool,
+        /// No progress bars.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Benchmark the default (or given) scene: wall time, time per window, iterations, memory.
+    Bench {
+        /// Scene file (default: built-in fig. 7b).
+        scene: Option<PathBuf>,
+        /// Simulated time to run, s (default: the scene's end).
+        #[arg(long)]
+        end: Option<f64>,
+    },
+}
+
+fn init_tracing(verbose: u8) {
+    let default = match verbose {
+        0 => "warn",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+}
+
+/// Loads a scene file or the default; errors already formatted one per line.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene, Vec<String>> {
+    match path {
+        Some(p) => Scene::load(p),
+        None => {
+            let s = Scene::default();
+            let issues = s.validate();
+            if issues.is_empty() {
+                Ok(s)
+            } else {
+                Err(issues
+                    .iter()
+                    .map(|i| format!("default scene: {i}"))
+                    .collect())
+            }
+        }
+    }
+}
+
+fn input_errors(lines: &[String]) -> i32 {
+    for l in lines {
+        eprintln!("error: {l}");
+    }
+    EXIT_INPUT
+}
+
+/// Entry point; returns the exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_INPUT } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    init_tracing(cli.verbose);
+    match cli.command {
+        Command::Scene {
+            template,
+            list,
+            show,
+        } => {
+            if list {
+                for s in crate::library::SCENES {
+                    let title = s.parse().map(|x| x.title).unwrap_or_default();
+                    println!("{:<28} {}", s.name, title);
+                }
+            } else if let Some(name) = show {
+                match crate::library::by_name(&name) {
+                    Some(s) => print!("{}", s.toml),
+                    None => {
+                        let names: Vec<&str> =
+                            crate::library::SCENES.iter().map(|s| s.name).collect();
+                        let hint = crate::scene::nearest(&name, &names)
+                            .map(|n| format!(" did you mean '{n}'?"))
+                            .unwrap_or_default();
+                        return input_errors(&[format!(
+                            "--show: no shipped scene '{name}';{hint} (`ekfsi scene --list`)"
+                        )]);
+                    }
+                }
+            } else {
+                let _ = template;
+                print!("{DEFAULT_SCENE_TOML}");
+            }
+            0
+        }
+        Command::Check { scene } => match Scene::load(&scene) {
+            Ok(s) => {
+                println!("{}: ok — {}", scene.display(), s.title);
+                print!("{}", EffectReport::new(&s).to_text());
+                0
+            }
+            Err(lines) => input_errors(&lines),
+        },
+        Command::Run {
+            scene,
+            out,
+            force,
+            resume,
+            quiet,
+        } => {
+            let s = match load_scene(scene.as_deref()) {
+                Ok(s) => s,
+                Err(lines) => return input_errors(&lines),
+            };
+            let out = out.unwrap_or_else(|| s.output.folder.clone());
+            let mode = if resume {
+                FolderMode::Resume
+            } else if force {
+                FolderMode::Force
+            } else {
+                FolderMode::New
+            };
+            if let Err(e) = crate::output::check_folder(&out, mode) {
+                return input_errors(&[e]);
+            }
+            eprint!("{}", EffectReport::new(&s).to_text());
+            let opts = RunOptions {
+                out,
+                mode,
+                quiet,
+                stop_after_checkpoints: crate::testing_stop_after(),
+            };
+            report_run(crate::fsi::run_scene(&s, &opts))
+        }
+        Command::Sweep {
+            scene,
+            vary,
+            out,
+            force,
+            jobs,
+            quiet,
+        } => {
+            let s = match Scene::load(&scene) {
+                Ok(s) => s,
+                Err(lines) => return input_errors(&lines),
+            };
+            crate::sweep::sweep(&s, &vary, &out, force, jobs, quiet)
+        }
+        Command::Figure {
+            n,
+            out,
+            force,
+            quiet,
+        } => crate::figures::figure(n, out, force, quiet),
+        Command::Bench { scene, end } => {
+            let s = match load_scene(scene.as_deref()) {
+                Ok(s) => s,
+                Err(lines) => return input_errors(&lines),
+            };
+            crate::bench::bench(s, end)
+        }
+    }
+}
+
+/// Prints a run's outcome and gives its exit code.
+pub fn report_run(r: Result<crate::runner::RunSummary, RunError>) -> i32 {
+    match r {
+        Ok(s) => {
+            println!(
+                "done: {} windows to t = {:.4e} s in {:.1} s wall, mean {:.2} coupling iterations, {} retried; outputs in {}",
+                s.windows,
+                s.t_end,
+                s.wall_seconds,
+                s.mean_iterations,
+                s.retried_windows,
+                s.out.display()
+            );
+            0
+        }
+        Err(RunError::Input(m)) => input_errors(&[m]),
+        Err(RunError::Failed(m)) => {
+            eprintln!("error: {m}");
+            EXIT_FAILED
+        }
+        Err(RunError::Interrupted) => {
+            eprintln!(
+                "stopped after a checkpoint (EKFSI_STOP_AFTER_CHECKPOINTS); continue with --resume"
+            );
+            EXIT_FAILED
+        }
+    }
+}

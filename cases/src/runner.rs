@@ -1,0 +1,640 @@
+//! The time-window driver shared by every coupled run.
+//!
+//! [`run`] steps a [`CoupledStepper`] (the coupled fluid + solid + mesh system, or any other
+//! participant set that advances one time window at a time) from the scene's start to its end:
+//!
+//! ```text
+//! for each window [t, t + dt]:
+//!     stepper.step_window(t, dt)   ── failure ─► retry at dt/2 (down to time.min_step), else stop with a report
+//!     coupling.csv row             (iterations, residual, QN columns, stage times)
+//!     at output times: series.csv row (t, xc, yc, up, vp, theta_deg, bend, stretch_D, iters, residual),
+//!                      outlines at output.outline_times, stepper frames (VTU) and flow pictures
+//!     every time.checkpoint_every windows: checkpoint.bin (runner state + stepper state), atomically
+//! ```
+//!
+//! After a failed window the step grows back by ×2 per successful window up to `time.step`.
+//! Nothing non-finite is written: a non-finite metric stops the run with a message.
+
+use crate::output::{atomic_write, CsvTable, FolderMode, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
+use crate::plots::LabelledOutline;
+use crate::scene::Scene;
+use crate::shape::{self, Landmarks};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What one converged window reports.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct WindowReport {
+    /// Coupling iterations used.
+    pub iterations: usize,
+    /// Final relative interface residual.
+    pub residual: f64,
+    /// Residual per iteration (relative).
+    pub residual_history: Vec<f64>,
+    /// Quasi-Newton columns used at the end of the window.
+    pub qn_columns: usize,
+    /// Columns dropped by the QR filter in this window.
+    pub qn_filtered: usize,
+    /// Wall time per stage (name, s): mesh, electric, fluid, solid, acceleration.
+    pub stage_seconds: Vec<(String, f64)>,
+    /// A remesh happened in this window.
+    pub remeshed: bool,
+}
+
+/// Why a window failed.
+#[derive(Clone, Debug)]
+pub struct WindowFailure {
+    /// One-line reason (e.g. "coupling did not converge in 60 iterations, residual 3e-3").
+    pub reason: String,
+    /// Whether a smaller step can help (false for e.g. an inverted solid element at any dt).
+    pub retry_with_smaller_step: bool,
+}
+
+/// Files a stepper wrote for one output frame (for the PVD index).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FrameFiles {
+    /// (collection name e.g. "fluid", file name relative to the run folder).
+    pub files: Vec<(String, String)>,
+}
+
+/// A coupled system that advances one time window at a time.
+///
+/// Contract: `step_window` either advances the state to `t + dt` and returns a report, or
+/// returns a failure and leaves the state as it was at `t` (the window is transactional).
+pub trait CoupledStepper {
+    /// Advances one window.
+    fn step_window(&mut self, t: f64, dt: f64) -> Result<WindowReport, WindowFailure>;
+    /// Current particle boundary (m), counter-clockwise, the same nodes in the same order at
+    /// every call.
+    fn particle_boundary(&self) -> Vec<[f64; 2]>;
+    /// Seed eq. 13 mean particle velocity (area average of ∂w/∂t), m/s.
+    fn mean_velocity(&self) -> [f64; 2];
+    /// The whole state (solvers, coupler history) for a checkpoint.
+    fn save_checkpoint(&self) -> Result<Vec<u8>, String>;
+    /// Restores a state written by `save_checkpoint`.
+    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String>;
+    /// Writes output frame `index` (VTU files) into `dir`; default: none.
+    fn write_frame(&self, _dir: &Path, _index: usize) -> Result<FrameFiles, String> {
+        Ok(FrameFiles { files: Vec::new() })
+    }
+    /// Fluid velocity (m/s) at a point of the current fluid domain, for flow pictures.
+    fn fluid_velocity_at(&self, _x: [f64; 2]) -> Option<[f64; 2]> {
+        None
+    }
+}
+
+/// How `run` treats the folder and the terminal.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub mode: FolderMode,
+    /// No progress bar (also off when stderr is not a terminal).
+    pub quiet: bool,
+    /// Testing aid: return `Interrupted` right after the n-th checkpoint is written, without
+    /// final outputs, as a killed process would leave the folder.
+    pub stop_after_checkpoints: Option<usize>,
+}
+
+/// The runner's own state, checkpointed with the stepper's.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunnerState {
+    pub t: f64,
+    pub window: usize,
+    pub dt: f64,
+    pub next_output: usize,
+    pub frame: usize,
+    pub checkpoints_written: usize,
+    pub prev_theta: Option<f64>,
+    pub series: CsvTable,
+    pub coupling: CsvTable,
+    pub outlines: Vec<LabelledOutline>,
+    pub outline_times_done: Vec<bool>,
+    pub flow_times_done: Vec<bool>,
+    pub frames: Vec<(f64, FrameFiles)>,
+    pub landmarks: Landmarks,
+    pub failures: usize,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    version: u32,
+    scene_toml: String,
+    runner: RunnerState,
+    stepper: Vec<u8>,
+}
+
+/// Outcome of a run.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub windows: usize,
+    pub t_end: f64,
+    pub wall_seconds: f64,
+    pub mean_iterations: f64,
+    pub retried_windows: usize,
+    pub out: PathBuf,
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug)]
+pub enum RunError {
+    /// Bad input or folder (exit code 2); nothing was written.
+    Input(String),
+    /// The simulation could not continue (exit code 1); outputs up to the failure are written.
+    Failed(String),
+    /// Stopped on purpose after a checkpoint (testing aid).
+    Interrupted,
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Input(m) | RunError::Failed(m) => write!(f, "{m}"),
+            RunError::Interrupted => write!(f, "interrupted after a checkpoint"),
+        }
+    }
+}
+
+pub const SERIES_HEADER: [&str; 10] = [
+    "t",
+    "xc",
+    "yc",
+    "up",
+    "vp",
+    "theta_deg",
+    "bend",
+    "stretch_D",
+    "iters",
+    "residual",
+];
+
+fn coupling_header() -> Vec<&'static str> {
+    vec![
+        "window",
+        "t",
+        "dt",
+        "iterations",
+        "residual",
+        "qn_columns",
+        "qn_filtered",
+        "remeshed",
+        "mesh_s",
+        "electric_s",
+        "fluid_s",
+        "solid_s",
+        "acceleration_s",
+        "total_s",
+    ]
+}
+
+const STAGES: [&str; 5] = ["mesh", "electric", "fluid", "solid", "acceleration"];
+
+/// Output times: 0, Δ, 2Δ, … up to `end` (end included).
+pub fn output_times(scene: &Scene) -> Vec<f64> {
+    let dt_out = scene.time.output_interval();
+    let end = scene.time.end;
+    let n = (end / dt_out + 1e-9).floor() as usize;
+    let mut v: Vec<f64> = (0..=n).map(|k| k as f64 * dt_out).collect();
+    if end - v[v.len() - 1] > 1e-12 * end {
+        v.push(end);
+    }
+    v
+}
+
+/// Runs `stepper` through the scene's time windows, writing every output into `opts.out`.
+pub fn run(
+    scene: &Scene,
+    stepper: &mut dyn CoupledStepper,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
+    let dir = opts.out.clone();
+    let scene_toml = scene.to_toml();
+    let times = output_times(scene);
+
+    let mut state = if opts.mode == FolderMode::Resume {
+        let bytes = std::fs::read(dir.join(CHECKPOINT_FILE))
+            .map_err(|e| RunError::Input(format!("--resume: cannot read checkpoint: {e}")))?;
+        let (ck, _): (Checkpoint, usize) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).map_err(
+                |e| {
+                    RunError::Input(format!(
+                        "--resume: checkpoint is unreadable ({e}); run with --force to start over"
+                    ))
+                },
+            )?;
+        if ck.scene_toml != scene_toml {
+            return Err(RunError::Input(format!("--resume: the scene differs from the one '{}' was started with ({}); resume with the same scene or use --force", dir.display(), RESOLVED_SCENE_FILE)));
+        }
+        stepper
+            .load_checkpoint(&ck.stepper)
+            .map_err(|e| RunError::Input(format!("--resume: {e}")))?;
+        tracing::info!(
+            t = ck.runner.t,
+            window = ck.runner.window,
+            "resumed from checkpoint"
+        );
+        ck.runner
+    } else {
+        crate::output::prepare_folder(&dir, opts.mode).map_err(RunError::Input)?;
+        atomic_write(&dir.join(RESOLVED_SCENE_FILE), scene_toml.as_bytes())
+            .map_err(RunError::Failed)?;
+        let b0 = stepper.particle_boundary();
+        RunnerState {
+            t: 0.0,
+            window: 0,
+            dt: scene.time.step,
+            next_output: 0,
+            frame: 0,
+            checkpoints_written: 0,
+            prev_theta: Some(scene.particle.angle_deg),
+            series: CsvTable::new(&SERIES_HEADER),
+            coupling: CsvTable::new(&coupling_header()),
+            outlines: Vec::new(),
+            outline_times_done: vec![false; scene.output.outline_times.len()],
+            flow_times_done: vec![false; scene.output.flow_field_times.len()],
+            frames: Vec::new(),
+            landmarks: Landmarks::from_reference(&b0, scene.particle.angle_deg),
+            failures: 0,
+        }
+    };
+
+    let total_windows_est = (scene.time.end / scene.time.step).ceil() as u64;
+    let bar = progress_bar(opts.quiet, total_windows_est);
+    let wall = Instant::now();
+    let end = scene.time.end;
+    let tol_t = 1e-9 * scene.time.step;
+
+    // Output at t = 0 (fresh runs).
+    if state.next_output == 0 && state.t == 0.0 {
+        write_output_row(scene, stepper, &mut state, &dir, 0, 0.0)?;
+        state.next_output = 1;
+    }
+
+    let mut iters_sum = 0usize;
+    let mut windows_this_run = 0usize;
+    while state.t < end - tol_t {
+        let target = times.get(state.next_output).copied().unwrap_or(end);
+        let mut dt = state.dt.min(target - state.t);
+        if target - state.t - dt < 1e-6 * scene.time.step {
+            dt = target - state.t;
+        }
+        let clock = Instant::now();
+        let report = match stepper.step_window(state.t, dt) {
+            Ok(r) => r,
+            Err(f) => {
+                state.failures += 1;
+                let half = 0.5 * dt;
+                tracing::warn!(t = state.t, dt, reason = %f.reason, "window failed");
+                if f.retry_with_smaller_step && half >= scene.time.min_step() * (1.0 - 1e-12) {
+                    state.dt = half;
+                    if !bar.is_hidden() {
+                        bar.println(format!(
+                            "window at t = {:.4e} s failed ({}); retrying with dt = {:.3e} s",
+                            state.t, f.reason, half
+                        ));
+                    }
+                    continue;
+                }
+                finish_outputs(scene, &state, &dir)?;
+                bar.abandon();
+                return Err(RunError::Failed(format!(
+                    "window at t = {:.6e} s failed at dt = {:.3e} s: {}; {} (time.min_step = {:.3e} s). Outputs up to t = {:.6e} s are in '{}'",
+                    state.t,
+                    dt,
+                    f.reason,
+                    if f.retry_with_smaller_step { "the step cannot be halved further" } else { "a smaller step would not help" },
+                    scene.time.min_step(),
+                    state.t,
+                    dir.display()
+                )));
+            }
+        };
+        let seconds = clock.elapsed().as_secs_f64();
+        state.t += dt;
+        if (state.t - target).abs() < tol_t {
+            state.t = target;
+        }
+        state.window += 1;
+        windows_this_run += 1;
+        iters_sum += report.iterations;
+        let stage = |name: &str| {
+            report
+                .stage_seconds
+                .iter()
+                .filter(|s| s.0 == name)
+                .map(|s| s.1)
+                .sum::<f64>()
+        };
+        let mut row = vec![
+            state.window as f64,
+            state.t,
+            dt,
+            report.iterations as f64,
+            report.residual,
+            report.qn_columns as f64,
+            report.qn_filtered as f64,
+            f64::from(u8::from(report.remeshed)),
+        ];
+        row.extend(STAGES.iter().map(|s| stage(s)));
+        row.push(seconds);
+        state
+            .coupling
+            .push(row)
+            .map_err(|e| RunError::Failed(format!("coupling.csv at t = {:.6e} s: {e}", state.t)))?;
+
+        if (state.t - target).abs() <= tol_t {
+            write_output_row(
+                scene,
+                stepper,
+                &mut state,
+                &dir,
+                report.iterations,
+                report.residual,
+            )?;
+            state.next_output += 1;
+        }
+        // Grow back after a retry.
+        state.dt = (state.dt * 2.0).min(scene.time.step);
+        bar.set_position(state.window as u64);
+        bar.set_message(format!(
+            "t = {:.3} ms  iters {}  res {:.1e}",
+            state.t * 1e3,
+            report.iterations,
+            report.residual
+        ));
+        tracing::debug!(
+            window = state.window,
+            t = state.t,
+            dt,
+            iterations = report.iterations,
+            residual = report.residual,
+            seconds,
+            "window done"
+        );
+
+        let ce = scene.time.checkpoint_every;
+        if ce > 0 && state.window % ce == 0 && state.t < end - tol_t {
+            write_checkpoint(scene, &scene_toml, stepper, &mut state, &dir)?;
+            if opts.stop_after_checkpoints == Some(state.checkpoints_written) {
+                bar.abandon();
+                return Err(RunError::Interrupted);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    finish_outputs(scene, &state, &dir)?;
+    // A finished run keeps no checkpoint (a --resume of a finished run has nothing to do).
+    let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
+    let iters_all = state.coupling.column("iterations").unwrap_or_default();
+    let mean_iterations = if iters_all.is_empty() {
+        0.0
+    } else {
+        iters_all.iter().sum::<f64>() / iters_all.len() as f64
+    };
+    let _ = (iters_sum, windows_this_run);
+    Ok(RunSummary {
+        windows: state.window,
+        t_end: state.t,
+        wall_seconds: wall.elapsed().as_secs_f64(),
+        mean_iterations,
+        retried_windows: state.failures,
+        out: dir,
+    })
+}
+
+fn progress_bar(quiet: bool, len: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} window {pos}/{len} {msg} ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn write_checkpoint(
+    scene: &Scene,
+    scene_toml: &str,
+    stepper: &dyn CoupledStepper,
+    state: &mut RunnerState,
+    dir: &Path,
+) -> Result<(), RunError> {
+    let _ = scene;
+    state.checkpoints_written += 1;
+    let ck = Checkpoint {
+        version: 1,
+        scene_toml: scene_toml.to_string(),
+        runner: state.clone(),
+        stepper: stepper
+            .save_checkpoint()
+            .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?,
+    };
+    let bytes = bincode::serde::encode_to_vec(&ck, bincode::config::standard())
+        .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?;
+    atomic_write(&dir.join(CHECKPOINT_FILE), &bytes).map_err(RunError::Failed)?;
+    // The partial series is useful while running.
+    state
+        .series
+        .write(&dir.join("series.csv"))
+        .map_err(RunError::Failed)?;
+    tracing::info!(
+        t = state.t,
+        window = state.window,
+        bytes = bytes.len(),
+        "checkpoint written"
+    );
+    Ok(())
+}
+
+fn write_output_row(
+    scene: &Scene,
+    stepper: &dyn CoupledStepper,
+    state: &mut RunnerState,
+    dir: &Path,
+    iters: usize,
+    residual: f64,
+) -> Result<(), RunError> {
+    let b = stepper.particle_boundary();
+    let m = shape::metrics(
+        &b,
+        &state.landmarks,
+        scene.particle_length(),
+        state.prev_theta,
+    );
+    state.prev_theta = Some(m.theta_deg);
+    let v = stepper.mean_velocity();
+    let row = vec![
+        state.t,
+        m.centroid[0],
+        m.centroid[1],
+        v[0],
+        v[1],
+        m.theta_deg,
+        m.bend,
+        m.stretch,
+        iters as f64,
+        residual,
+    ];
+    state.series.push(row).map_err(|e| {
+        RunError::Failed(format!(
+            "series.csv at t = {:.6e} s: {e}; stopping rather than writing it",
+            state.t
+        ))
+    })?;
+    let tol = 1e-9 * scene.time.step.max(1e-30);
+    for (k, &to) in scene.output.outline_times.iter().enumerate() {
+        if !state.outline_times_done[k] && state.t + tol >= to {
+            state.outline_times_done[k] = true;
+            state.outlines.push(LabelledOutline {
+                label: format!("t = {} ms", crate::raster::tick_label(state.t * 1e3)),
+                points: b.clone(),
+            });
+        }
+    }
+    if scene.output.vtu {
+        let files = stepper
+            .write_frame(dir, state.frame)
+            .map_err(RunError::Failed)?;
+        if !files.files.is_empty() {
+            state.frames.push((state.t, files));
+        }
+        state.frame += 1;
+    }
+    if scene.output.pictures {
+        for (k, &tf) in scene.output.flow_field_times.iter().enumerate() {
+            if !state.flow_times_done[k] && state.t + tol >= tf {
+                state.flow_times_done[k] = true;
+                let c = m.centroid;
+                let half_w = 1.0 * scene.particle_length().max(4.0 * scene.particle_radius());
+                let hh = 0.5 * scene.channel.height;
+                let window = [
+                    c[0] - half_w,
+                    c[0] + half_w,
+                    (c[1] - 0.8 * half_w).max(-hh),
+                    (c[1] + 0.8 * half_w).min(hh),
+                ];
+                let name = format!("flow_t{:.3}ms.png", state.t * 1e3);
+                let vel = |x: [f64; 2]| stepper.fluid_velocity_at(x);
+                if stepper.fluid_velocity_at(c).is_some()
+                    || stepper.fluid_velocity_at([window[0], c[1]]).is_some()
+                {
+                    crate::plots::flow_field_picture(
+                        &dir.join(&name),
+                        &format!(
+                            "{}  t = {} ms",
+                            scene.title,
+                            crate::raster::tick_label(state.t * 1e3)
+                        ),
+                        window,
+                        &vel,
+                        &b,
+                        crate::plots::default_flow_map(),
+                    )
+                    .map_err(RunError::Failed)?;
+                } else {
+                    tracing::warn!(
+                        "no fluid velocity available for the flow picture at t = {}",
+                        state.t
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn finish_outputs(scene: &Scene, state: &RunnerState, dir: &Path) -> Result<(), RunError> {
+    state
+        .series
+        .write(&dir.join("series.csv"))
+        .map_err(RunError::Failed)?;
+    state
+        .coupling
+        .write(&dir.join("coupling.csv"))
+        .map_err(RunError::Failed)?;
+    if !state.frames.is_empty() {
+        let mut names: Vec<String> = Vec::new();
+        for (_, f) in &state.frames {
+            for (c, _) in &f.files {
+                if !names.contains(c) {
+                    names.push(c.clone());
+                }
+            }
+        }
+        for name in names {
+            let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
+            for (t, f) in &state.frames {
+                for (c, file) in &f.files {
+                    if *c == name {
+                        pvd += &format!(
+                            "    <DataSet timestep=\"{t:e}\" part=\"0\" file=\"{file}\"/>\n"
+                        );
+                    }
+                }
+            }
+            pvd += "  </Collection>\n</VTKFile>\n";
+            atomic_write(&dir.join(format!("{name}.pvd")), pvd.as_bytes())
+                .map_err(RunError::Failed)?;
+        }
+    }
+    if scene.output.pictures {
+        if !state.outlines.is_empty() {
+            let x0 = -0.5 * scene.channel.length;
+            let xs: Vec<f64> = state
+                .outlines
+                .iter()
+                .flat_map(|o| o.points.iter().map(|p| p[0]))
+                .collect();
+            let (lo, hi) = xs
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, &x| (a.0.min(x), a.1.max(x)));
+            let pad = 0.5 * scene.channel.height.min(scene.channel.length);
+            let range = [(lo - 0.3 * pad).max(x0.min(lo)), hi + 0.3 * pad];
+            crate::plots::outlines_picture(
+                &dir.join("outlines.png"),
+                &scene.title,
+                &state.outlines,
+                range,
+                scene.channel.height,
+            )
+            .map_err(RunError::Failed)?;
+        }
+        if state.series.rows.len() >= 2 {
+            let t = state.series.column("t").unwrap_or_default();
+            let curve = |name: &str, scale: f64| -> Vec<[f64; 2]> {
+                let y = state.series.column(name).unwrap_or_default();
+                t.iter().zip(y).map(|(a, b)| [a * 1e3, b * scale]).collect()
+            };
+            let c = |label: &str, pts| crate::plots::Curve {
+                label: label.into(),
+                points: pts,
+                markers: false,
+            };
+            crate::plots::curves_picture(
+                &dir.join("angle_bend.png"),
+                &scene.title,
+                "t (ms)",
+                "theta (deg) / 100, bend, D",
+                &[
+                    c("theta/100", curve("theta_deg", 0.01)),
+                    c("bend", curve("bend", 1.0)),
+                    c("stretch D", curve("stretch_D", 1.0)),
+                ],
+            )
+            .map_err(RunError::Failed)?;
+            crate::plots::curves_picture(
+                &dir.join("velocity.png"),
+                &scene.title,
+                "t (ms)",
+                "up (um/s)",
+                &[c("up", curve("up", 1e6)), c("vp", curve("vp", 1e6))],
+            )
+            .map_err(RunError::Failed)?;
+        }
+    }
+    Ok(())
+}

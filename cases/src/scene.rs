@@ -1,0 +1,1204 @@
+//! Scene files: what a coupled run simulates, in SI units, read from TOML.
+//!
+//! The built-in default ([`DEFAULT_SCENE_TOML`], printed by `ekfsi scene --template`) is the
+//! seed's figure 7b setup and documents every field with its unit. Unknown keys are rejected
+//! with the nearest valid name; [`Scene::validate`] checks ranges, the effect "needs" rules of
+//! DESIGN.md §6 and the particle's placement in the channel.
+//!
+//! Coordinates: origin at the channel centre, x along the channel (inlet at x = −L/2, outlet at
+//! x = +L/2), y across it (walls at y = ±d/2).
+
+use crate::effects::{Effect, EffectSet};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The default scene (seed fig. 7b), commented: also the template printed by `ekfsi scene --template`.
+pub const DEFAULT_SCENE_TOML: &str = include_str!("../scenes/default.toml");
+
+/// A complete scene. Every physical value is SI.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// One-line title used in reports and pictures.
+    #[serde(default)]
+    pub title: String,
+    /// What this scene reproduces.
+    #[serde(default)]
+    pub note: String,
+    /// Effects the scene calls for (DESIGN.md §6).
+    pub effects: Vec<Effect>,
+    pub channel: Channel,
+    pub particle: Particle,
+    pub fluid: Fluid,
+    #[serde(default)]
+    pub electrokinetics: Electrokinetics,
+    pub solid: Solid,
+    #[serde(default)]
+    pub flow: ImposedFlow,
+    pub time: TimeStepping,
+    #[serde(default)]
+    pub coupling: Coupling,
+    #[serde(default)]
+    pub mesh: MeshSettings,
+    #[serde(default)]
+    pub output: Outputs,
+}
+
+/// Straight slit channel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Channel {
+    /// Channel (window) length L between inlet and outlet, m.
+    pub length: f64,
+    /// Wall-to-wall distance d, m.
+    pub height: f64,
+}
+
+/// Particle shape family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleShape {
+    /// Rectangle capped by two half-discs: tip-to-tip `length`, cap `radius`.
+    Capsule,
+    /// Disc of `radius`.
+    Circle,
+    /// Ellipse with `semi_axes` = [along the long axis, across it].
+    Ellipse,
+}
+
+/// The particle's initial geometry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Particle {
+    pub shape: ParticleShape,
+    /// Capsule tip-to-tip length L_p, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// Capsule cap radius a or circle radius, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// Ellipse semi-axes [along the long axis, across it], m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semi_axes: Option<[f64; 2]>,
+    /// Initial centre of mass, m.
+    pub centre: [f64; 2],
+    /// Initial long-axis angle counter-clockwise from +x, degrees.
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
+/// Newtonian fluid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Density ρ_f, kg/m³.
+    pub density: f64,
+    /// Dynamic viscosity μ, Pa s.
+    pub viscosity: f64,
+    /// Permittivity ε_f, F/m.
+    pub permittivity: f64,
+}
+
+/// Applied field and zeta potentials (thin-EDL Smoluchowski model).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Electrokinetics {
+    /// Field strength E > 0, V/m; φ0 = E·L.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field_strength: Option<f64>,
+    /// Potential on the outlet φ0, V (alternative to `field_strength`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential_difference: Option<f64>,
+    /// Particle zeta potential ζ_p, V.
+    #[serde(default)]
+    pub zeta_particle: f64,
+    /// Wall zeta potential ζ_w, V.
+    #[serde(default)]
+    pub zeta_wall: f64,
+}
+
+impl Electrokinetics {
+    /// Field strength E (V/m) given the channel length L (m), from whichever of E or φ0 is set.
+    pub fn field(&self, channel_length: f64) -> Option<f64> {
+        self.field_strength
+            .or_else(|| self.potential_difference.map(|phi0| phi0 / channel_length))
+    }
+}
+
+/// Solid constitutive model (a choice, not an effect).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolidModel {
+    /// Incompressible neo-Hookean, mixed u–p (Taylor–Hood), W = G0/2 (I_c − 3), J = 1.
+    NeoHookean,
+    /// Nearly incompressible neo-Hookean with bulk modulus κ.
+    NeoHookeanNearlyIncompressible,
+    /// Compressible St. Venant–Kirchhoff (G, ν).
+    Svk,
+    /// Linear elasticity (G, ν).
+    Linear,
+    /// Rigid body, 3 DOF (x, y, θ).
+    Rigid,
+}
+
+impl SolidModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            SolidModel::NeoHookean => "neo_hookean",
+            SolidModel::NeoHookeanNearlyIncompressible => "neo_hookean_nearly_incompressible",
+            SolidModel::Svk => "svk",
+            SolidModel::Linear => "linear",
+            SolidModel::Rigid => "rigid",
+        }
+    }
+    pub fn is_deformable(self) -> bool {
+        self != SolidModel::Rigid
+    }
+}
+
+/// Time integrator of the solid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolidIntegrator {
+    /// Newmark average acceleration (β = 1/4, γ = 1/2).
+    #[default]
+    Newmark,
+    /// Generalised-α with `rho_infinity`.
+    GeneralizedAlpha,
+}
+
+/// The particle's material.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solid {
+    pub model: SolidModel,
+    /// Shear modulus G0, Pa (every model but rigid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_modulus: Option<f64>,
+    /// Bulk modulus κ, Pa (nearly incompressible neo-Hookean).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_modulus: Option<f64>,
+    /// Poisson ratio ν (SVK, linear), dimensionless, in (−1, 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
+    /// Density ρ_p, kg/m³.
+    pub density: f64,
+    #[serde(default)]
+    pub integrator: SolidIntegrator,
+    /// Spectral radius at infinity for generalised-α, in [0, 1].
+    #[serde(default = "one")]
+    pub rho_infinity: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Imposed flows (shear_flow, pressure_flow effects).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImposedFlow {
+    /// Wall speed U_wall, m/s: the top wall moves at +U_wall, the bottom at −U_wall.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_speed: Option<f64>,
+    /// Mean velocity of a parabolic inflow, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_inflow_velocity: Option<f64>,
+    /// Pressure drop inlet − outlet, Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_drop: Option<f64>,
+}
+
+/// Time windows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeStepping {
+    /// Time window dt, s.
+    pub step: f64,
+    /// End time, s.
+    pub end: f64,
+    /// Interval between output rows and frames, s (default: every window).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_interval: Option<f64>,
+    /// Smallest step allowed when a failed window is retried at half the step, s
+    /// (default: step / 64).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_step: Option<f64>,
+    /// Windows between checkpoints; 0 = never.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: usize,
+}
+
+fn default_checkpoint_every() -> usize {
+    20
+}
+
+impl TimeStepping {
+    pub fn output_interval(&self) -> f64 {
+        self.output_interval.unwrap_or(self.step)
+    }
+    pub fn min_step(&self) -> f64 {
+        self.min_step.unwrap_or(self.step / 64.0)
+    }
+}
+
+/// Coupling scheme (preCICE vocabulary).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingSchemeKind {
+    /// Gauss–Seidel: fluid, then solid.
+    #[default]
+    SerialImplicit,
+    /// Jacobi: both at once on the stacked interface vector.
+    ParallelImplicit,
+    /// One pass per window.
+    Explicit,
+}
+
+/// Acceleration of the fixed-point iteration.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationKind {
+    Constant,
+    Aitken,
+    #[default]
+    IqnIls,
+}
+
+/// Geometry coupling inside a window.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GeometryCoupling {
+    /// Mesh moved once per window after convergence (fluid operator factorised once per window).
+    #[default]
+    Lagged,
+    /// Mesh moved and fluid operator refactorised every coupling iteration.
+    Implicit,
+}
+
+/// Coupling settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Coupling {
+    pub scheme: CouplingSchemeKind,
+    pub acceleration: AccelerationKind,
+    /// Relaxation of the first iteration (and of constant relaxation), in (0, 1].
+    pub initial_relaxation: f64,
+    /// IQN-ILS: most columns kept.
+    pub max_used_iterations: usize,
+    /// IQN-ILS: past windows whose columns are reused.
+    pub time_windows_reused: usize,
+    /// IQN-ILS: QR filter limit, dimensionless.
+    pub filter_limit: f64,
+    /// Convergence: ‖r‖/‖x‖ below this, dimensionless.
+    pub relative_tolerance: f64,
+    /// Convergence: ‖r‖ below this, m.
+    pub absolute_tolerance: f64,
+    /// Iterations per window; reaching it is a failure.
+    pub max_iterations: usize,
+    pub geometry: GeometryCoupling,
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Coupling {
+            scheme: CouplingSchemeKind::SerialImplicit,
+            acceleration: AccelerationKind::IqnIls,
+            initial_relaxation: 0.1,
+            max_used_iterations: 100,
+            time_windows_reused: 10,
+            filter_limit: 1e-2,
+            relative_tolerance: 1e-5,
+            absolute_tolerance: 1e-13,
+            max_iterations: 60,
+            geometry: GeometryCoupling::Lagged,
+        }
+    }
+}
+
+/// Meshing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeshSettings {
+    /// Edge length along the particle boundary, m (default: radius / 6).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_spacing: Option<f64>,
+    /// Edge length at walls and openings, m (default: height / 12).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub far_spacing: Option<f64>,
+    /// Mirror-symmetric mesh about the channel centreline (for symmetric scenes).
+    pub symmetric: bool,
+    /// Remesh when the worst element quality (0..1) falls below this.
+    pub remesh_min_quality: f64,
+    /// Translate the window with the particle's mean x motion.
+    pub follow_particle: bool,
+    /// A Gmsh 4.1 mesh instead of the generator (relative to the scene file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+}
+
+impl Default for MeshSettings {
+    fn default() -> Self {
+        MeshSettings {
+            particle_spacing: None,
+            far_spacing: None,
+            symmetric: false,
+            remesh_min_quality: 0.25,
+            follow_particle: true,
+            file: None,
+        }
+    }
+}
+
+/// What to write.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Outputs {
+    /// Default run folder (`--out` overrides).
+    pub folder: PathBuf,
+    /// Times at which outlines are drawn, s.
+    pub outline_times: Vec<f64>,
+    /// Times of the flow-field pictures, s.
+    pub flow_field_times: Vec<f64>,
+    /// Write VTU frames and PVD indices.
+    pub vtu: bool,
+    /// Write PNG pictures.
+    pub pictures: bool,
+}
+
+impl Default for Outputs {
+    fn default() -> Self {
+        Outputs {
+            folder: PathBuf::from("ekfsi-run"),
+            outline_times: Vec::new(),
+            flow_field_times: Vec::new(),
+            vtu: true,
+            pictures: true,
+        }
+    }
+}
+
+/// One problem found in a scene: the dotted field name and what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneIssue {
+    /// Dotted path of the field, e.g. `solid.shear_modulus`.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl std::fmt::Display for SceneIssue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "`{}`: {}", self.field, self.message)
+    }
+}
+
+/// Levenshtein edit distance between two strings.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut cur = vec![0; b.len() + 1];
+    for i in 1..=a.len() {
+        cur[0] = i;
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            cur[j] = (prev[j] + 1).min(cur[j - 1] + 1).min(prev[j - 1] + cost);
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    prev[b.len()]
+}
+
+/// The candidate nearest to `word` by edit distance (ties: first listed).
+pub fn nearest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
+    candidates
+        .iter()
+        .min_by_key(|c| edit_distance(word, c))
+        .copied()
+}
+
+/// Backticked tokens of a serde message, in order.
+fn backticked(message: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = message;
+    while let Some(start) = rest.find('`') {
+        let after = &rest[start + 1..];
+        match after.find('`') {
+            Some(end) => {
+                out.push(after[..end].to_string());
+                rest = &after[end + 1..];
+            }
+            None => break,
+        }
+    }
+    out
+}
+
+/// Name of the `[table]` (or `[[array]]`) header in force at byte `offset` of `text`.
+fn table_at(text: &str, offset: usize) -> Option<String> {
+    let mut table = None;
+    let mut pos = 0;
+    for line in text.split_inclusive('\n') {
+        if pos > offset {
+            break;
+        }
+        let t = line.trim();
+        if t.starts_with('[') {
+            if let Some(end) = t.find(']') {
+                table = Some(
+                    t[1..end]
+                        .trim_matches(|c| c == '[' || c == ']')
+                        .trim()
+                        .to_string(),
+                );
+            }
+        }
+        pos += line.len();
+    }
+    table
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Translates a TOML/serde error into one line naming the field and what is allowed.
+fn describe_parse_error(text: &str, err: &toml::de::Error) -> String {
+    let msg = err.message().trim().to_string();
+    let offset = err.span().map(|s| s.start).unwrap_or(0);
+    let line = line_of(text, offset);
+    let table = table_at(text, offset);
+    let qualify = |key: &str| match &table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    };
+    let ticks = backticked(&msg);
+    if msg.starts_with("unknown field") && !ticks.is_empty() {
+        let unknown = &ticks[0];
+        let allowed: Vec<&str> = ticks[1..].iter().map(|s| s.as_str()).collect();
+        let hint = match nearest(unknown, &allowed) {
+            Some(n) => format!("did you mean `{}`? ", qualify(n)),
+            None => String::new(),
+        };
+        return format!(
+            "line {line}: unknown key `{}`; {hint}allowed keys here: {}",
+            qualify(unknown),
+            allowed.join(", ")
+        );
+    }
+    if msg.starts_with("unknown variant") && !ticks.is_empty() {
+        let unknown = &ticks[0];
+        let allowed: Vec<&str> = ticks[1..].iter().map(|s| s.as_str()).collect();
+        let key = key_at(text, offset)
+            .map(|k| qualify(&k))
+            .unwrap_or_else(|| "value".into());
+        let hint = match nearest(unknown, &allowed) {
+            Some(n) => format!("did you mean \"{n}\"? "),
+            None => String::new(),
+        };
+        return format!(
+            "line {line}: `{key}` = \"{unknown}\" is not a known value; {hint}allowed: {}",
+            allowed.join(", ")
+        );
+    }
+    if msg.starts_with("missing field") && !ticks.is_empty() {
+        let field = &ticks[0];
+        // A missing top-level section is reported at the document start.
+        let path = if err.span().map(|s| s.start == 0).unwrap_or(true)
+            && ["channel", "particle", "fluid", "solid", "time", "effects"]
+                .contains(&field.as_str())
+        {
+            field.to_string()
+        } else {
+            qualify(field)
+        };
+        return format!(
+            "line {line}: `{path}` is missing; it is required (see `ekfsi scene --template`)"
+        );
+    }
+    let key = key_at(text, offset).map(|k| qualify(&k));
+    match key {
+        Some(k) => format!("line {line}: `{k}`: {msg}"),
+        None => format!("line {line}: {msg}"),
+    }
+}
+
+/// The key assigned on the line containing `offset`, if that line is `key = value`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let start = text[..offset.min(text.len())]
+        .rfind('\n')
+        .map(|i| i + 1)
+        .unwrap_or(0);
+    let line = text[start..].lines().next()?;
+    let eq = line.find('=')?;
+    let key = line[..eq].trim();
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        None
+    } else {
+        Some(key.to_string())
+    }
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::from_toml_str(DEFAULT_SCENE_TOML).expect("the built-in default scene parses")
+    }
+}
+
+impl Scene {
+    /// Parses a scene (no range validation). Errors are one line naming the field.
+    pub fn from_toml_str(text: &str) -> Result<Scene, String> {
+        toml::from_str::<Scene>(text).map_err(|e| describe_parse_error(text, &e))
+    }
+
+    /// Reads, parses and validates a scene file; a relative `mesh.file` is resolved against
+    /// the scene's folder. Errors: one line each, prefixed by the file name.
+    pub fn load(path: &Path) -> Result<Scene, Vec<String>> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| vec![format!("{name}: cannot read the scene file: {e}")])?;
+        let mut scene = Scene::from_toml_str(&text).map_err(|m| vec![format!("{name}: {m}")])?;
+        if let Some(f) = &scene.mesh.file {
+            if f.is_relative() {
+                if let Some(dir) = path.parent() {
+                    scene.mesh.file = Some(dir.join(f));
+                }
+            }
+        }
+        let issues = scene.validate();
+        if issues.is_empty() {
+            Ok(scene)
+        } else {
+            Err(issues.iter().map(|i| format!("{name}: {i}")).collect())
+        }
+    }
+
+    /// The active effects.
+    pub fn effect_set(&self) -> EffectSet {
+        EffectSet::from_list(&self.effects)
+    }
+
+    /// Field strength E, V/m (0 if no field is given).
+    pub fn field_strength(&self) -> f64 {
+        self.electrokinetics
+            .field(self.channel.length)
+            .unwrap_or(0.0)
+    }
+
+    /// The particle's characteristic radius a, m: cap radius, circle radius, or the ellipse's
+    /// minor semi-axis.
+    pub fn particle_radius(&self) -> f64 {
+        match self.particle.shape {
+            ParticleShape::Capsule | ParticleShape::Circle => self.particle.radius.unwrap_or(0.0),
+            ParticleShape::Ellipse => self
+                .particle
+                .semi_axes
+                .map(|s| s[0].min(s[1]))
+                .unwrap_or(0.0),
+        }
+    }
+
+    /// Particle long-axis length, m (capsule L_p, circle diameter, ellipse major axis).
+    pub fn particle_length(&self) -> f64 {
+        match self.particle.shape {
+            ParticleShape::Capsule => self.particle.length.unwrap_or(0.0),
+            ParticleShape::Circle => 2.0 * self.particle.radius.unwrap_or(0.0),
+            ParticleShape::Ellipse => {
+                2.0 * self
+                    .particle
+                    .semi_axes
+                    .map(|s| s[0].max(s[1]))
+                    .unwrap_or(0.0)
+            }
+        }
+    }
+
+    /// Particle spacing along the boundary, m.
+    pub fn particle_spacing(&self) -> f64 {
+        self.mesh
+            .particle_spacing
+            .unwrap_or(self.particle_radius() / 6.0)
+    }
+
+    /// Far-field spacing, m.
+    pub fn far_spacing(&self) -> f64 {
+        self.mesh.far_spacing.unwrap_or(self.channel.height / 12.0)
+    }
+
+    /// Checks ranges, effect needs and placement. Empty when the scene is runnable.
+    pub fn validate(&self) -> Vec<SceneIssue> {
+        let mut out = Vec::new();
+        macro_rules! bad {
+            ($field:expr, $message:expr $(,)?) => {
+                out.push(SceneIssue {
+                    field: $field.to_string(),
+                    message: $message,
+                })
+            };
+        }
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+
+        // Channel.
+        if !positive(self.channel.length) {
+            bad!(
+                "channel.length",
+                format!("= {} must be a finite length > 0 (m)", self.channel.length)
+            );
+        }
+        if !positive(self.channel.height) {
+            bad!(
+                "channel.height",
+                format!("= {} must be a finite height > 0 (m)", self.channel.height)
+            );
+        }
+
+        // Particle sizes.
+        let p = &self.particle;
+        match p.shape {
+            ParticleShape::Capsule => {
+                match p.radius {
+                    None => bad!(
+                        "particle.radius",
+                        "is missing; a capsule needs its cap radius (m)".into()
+                    ),
+                    Some(r) if !positive(r) => {
+                        bad!("particle.radius", format!("= {r} must be > 0 (m)"))
+                    }
+                    _ => {}
+                }
+                match (p.length, p.radius) {
+                    (None, _) => bad!("particle.length", "is missing; a capsule needs its tip-to-tip length (m)".into()),
+                    (Some(l), Some(r)) if !(l.is_finite() && l > 2.0 * r) => bad!(
+                        "particle.length",
+                        format!("= {l} must exceed the cap diameter 2*radius = {} (m); use shape = \"circle\" for a disc", 2.0 * r),
+                    ),
+                    _ => {}
+                }
+                if p.semi_axes.is_some() {
+                    bad!(
+                        "particle.semi_axes",
+                        "is for shape = \"ellipse\" only; remove it or change the shape".into()
+                    );
+                }
+            }
+            ParticleShape::Circle => {
+                match p.radius {
+                    None => bad!(
+                        "particle.radius",
+                        "is missing; a circle needs its radius (m)".into()
+                    ),
+                    Some(r) if !positive(r) => {
+                        bad!("particle.radius", format!("= {r} must be > 0 (m)"))
+                    }
+                    _ => {}
+                }
+                if p.length.is_some() {
+                    bad!(
+                        "particle.length",
+                        "is for shape = \"capsule\" only; a circle has only a radius".into()
+                    );
+                }
+                if p.semi_axes.is_some() {
+                    bad!(
+                        "particle.semi_axes",
+                        "is for shape = \"ellipse\" only; remove it or change the shape".into()
+                    );
+                }
+            }
+            ParticleShape::Ellipse => {
+                match p.semi_axes {
+                    None => bad!(
+                        "particle.semi_axes",
+                        "is missing; an ellipse needs [along, across] semi-axes (m)".into()
+                    ),
+                    Some(s) if !(positive(s[0]) && positive(s[1])) => {
+                        bad!(
+                            "particle.semi_axes",
+                            format!("= {s:?} must both be > 0 (m)")
+                        )
+                    }
+                    _ => {}
+                }
+                if p.length.is_some() || p.radius.is_some() {
+                    bad!(
+                        "particle.length",
+                        "length/radius are not used by shape = \"ellipse\"; give semi_axes only"
+                            .into()
+                    );
+                }
+            }
+        }
+        if !(p.centre[0].is_finite() && p.centre[1].is_finite()) {
+            bad!(
+                "particle.centre",
+                format!("= {:?} must be finite (m)", p.centre)
+            );
+        }
+        if !p.angle_deg.is_finite() {
+            bad!(
+                "particle.angle_deg",
+                "must be a finite angle in degrees".into()
+            );
+        }
+
+        // Placement: the outline must lie inside the channel with clearance.
+        let sizes_ok = out
+            .iter()
+            .all(|i| !i.field.starts_with("particle.") && !i.field.starts_with("channel."));
+        if sizes_ok {
+            let outline = crate::shape::initial_outline(self, 256);
+            let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+            for q in &outline {
+                xmin = xmin.min(q[0]);
+                xmax = xmax.max(q[0]);
+                ymin = ymin.min(q[1]);
+                ymax = ymax.max(q[1]);
+            }
+            let a = self.particle_radius();
+            let clearance = 0.1 * a;
+            let (hl, hh) = (0.5 * self.channel.length, 0.5 * self.channel.height);
+            if xmin <= -hl || xmax >= hl {
+                bad!(
+                    "particle.centre",
+                    format!(
+                        "places the particle (x from {xmin:.3e} to {xmax:.3e} m) outside the channel; x must stay within (-{hl:.3e}, {hl:.3e}) m"
+                    ),
+                );
+            }
+            let gap = (hh - ymax).min(ymin + hh);
+            if gap < clearance {
+                bad!(
+                    "particle.centre",
+                    format!(
+                        "places the particle {} the wall (gap {gap:.3e} m); keep a gap of at least 0.1 radius = {clearance:.3e} m (y from {ymin:.3e} to {ymax:.3e}, walls at +/-{hh:.3e} m)",
+                        if gap < 0.0 { "through" } else { "touching" }
+                    ),
+                );
+            } else if xmin - (-hl) < clearance || hl - xmax < clearance {
+                bad!("particle.centre", format!("places the particle touching an opening; keep at least {clearance:.3e} m from x = +/-{hl:.3e} m"));
+            }
+        }
+
+        // Fluid.
+        let f = &self.fluid;
+        if !positive(f.density) {
+            bad!(
+                "fluid.density",
+                format!("= {} must be > 0 (kg/m^3)", f.density)
+            );
+        }
+        if !positive(f.viscosity) {
+            bad!(
+                "fluid.viscosity",
+                format!("= {} must be > 0 (Pa s)", f.viscosity)
+            );
+        }
+        if !positive(f.permittivity) {
+            bad!(
+                "fluid.permittivity",
+                format!("= {} must be > 0 (F/m)", f.permittivity)
+            );
+        }
+
+        // Effects and their needs.
+        let fx = self.effect_set();
+        let mut seen = Vec::new();
+        for e in &self.effects {
+            if seen.contains(e) {
+                bad!(
+                    "effects",
+                    format!("lists \"{}\" twice; list each effect once", e.name())
+                );
+            }
+            seen.push(*e);
+        }
+        for e in &self.effects {
+            for need in e.needs() {
+                if !fx.has(*need) {
+                    bad!(
+                        "effects",
+                        format!(
+                            "\"{}\" needs \"{}\"; add \"{}\" to effects or remove \"{}\"",
+                            e.name(),
+                            need.name(),
+                            need.name(),
+                            e.name()
+                        ),
+                    );
+                }
+            }
+        }
+        if self.solid.model.is_deformable() && !fx.has(Effect::SolidInertia) {
+            bad!(
+                "effects",
+                format!("a free-floating deformable particle (solid.model = \"{}\") needs \"solid_inertia\": without it the solid is singular on its rigid modes; add \"solid_inertia\" or use solid.model = \"rigid\"", self.solid.model.name()),
+            );
+        }
+
+        // Electrokinetics.
+        let ek = &self.electrokinetics;
+        if fx.has(Effect::Electric) {
+            match (ek.field_strength, ek.potential_difference) {
+                (None, None) => bad!("electrokinetics.field_strength", "is missing; the \"electric\" effect needs field_strength (V/m) or potential_difference (V)".into()),
+                (Some(_), Some(_)) => bad!("electrokinetics.potential_difference", "and field_strength are both given; give one (phi0 = E * channel.length)".into()),
+                (Some(e), None) if !positive(e) => bad!("electrokinetics.field_strength", format!("= {e} must be > 0 (V/m); the field points from inlet to outlet")),
+                (None, Some(v)) if !(v.is_finite() && v != 0.0) => bad!("electrokinetics.potential_difference", format!("= {v} must be finite and nonzero (V)")),
+                _ => {}
+            }
+        }
+        if !ek.zeta_particle.is_finite() || ek.zeta_particle.abs() > 0.5 {
+            bad!("electrokinetics.zeta_particle", format!("= {} must be finite with |zeta| <= 0.5 V (thin-EDL model; typical -10e-3..-50e-3)", ek.zeta_particle));
+        }
+        if !ek.zeta_wall.is_finite() || ek.zeta_wall.abs() > 0.5 {
+            bad!(
+                "electrokinetics.zeta_wall",
+                format!("= {} must be finite with |zeta| <= 0.5 V", ek.zeta_wall)
+            );
+        }
+
+        // Solid.
+        let s = &self.solid;
+        if !positive(s.density) {
+            bad!(
+                "solid.density",
+                format!("= {} must be > 0 (kg/m^3)", s.density)
+            );
+        }
+        if s.model.is_deformable() {
+            match s.shear_modulus {
+                None => bad!(
+                    "solid.shear_modulus",
+                    format!(
+                        "is missing; solid.model = \"{}\" needs G0 > 0 (Pa)",
+                        s.model.name()
+                    )
+                ),
+                Some(g) if !positive(g) => bad!(
+                    "solid.shear_modulus",
+                    format!("= {g} must be > 0 (Pa); the seed uses 12.5..500")
+                ),
+                _ => {}
+            }
+        } else if s.shear_modulus.is_some() {
+            bad!(
+                "solid.shear_modulus",
+                "is not used by solid.model = \"rigid\"; remove it or choose a deformable model"
+                    .into()
+            );
+        }
+        match s.model {
+            SolidModel::NeoHookeanNearlyIncompressible => match s.bulk_modulus {
+                None => bad!(
+                    "solid.bulk_modulus",
+                    "is missing; neo_hookean_nearly_incompressible needs kappa > 0 (Pa)".into()
+                ),
+                Some(k) if !positive(k) => {
+                    bad!("solid.bulk_modulus", format!("= {k} must be > 0 (Pa)"))
+                }
+                _ => {}
+            },
+            SolidModel::Svk | SolidModel::Linear => match s.poisson_ratio {
+                None => bad!(
+                    "solid.poisson_ratio",
+                    format!(
+                        "is missing; solid.model = \"{}\" needs nu in (-1, 0.5)",
+                        s.model.name()
+                    )
+                ),
+                Some(nu) if !(nu > -1.0 && nu < 0.5) => bad!(
+                    "solid.poisson_ratio",
+                    format!("= {nu} must lie in (-1, 0.5)")
+                ),
+                _ => {}
+            },
+            _ => {}
+        }
+        if s.bulk_modulus.is_some() && s.model != SolidModel::NeoHookeanNearlyIncompressible {
+            bad!(
+                "solid.bulk_modulus",
+                format!(
+                    "is not used by solid.model = \"{}\"; remove it",
+                    s.model.name()
+                )
+            );
+        }
+        if s.poisson_ratio.is_some() && !matches!(s.model, SolidModel::Svk | SolidModel::Linear) {
+            bad!(
+                "solid.poisson_ratio",
+                format!(
+                    "is not used by solid.model = \"{}\" (svk and linear only); remove it",
+                    s.model.name()
+                )
+            );
+        }
+        if !(0.0..=1.0).contains(&s.rho_infinity) {
+            bad!(
+                "solid.rho_infinity",
+                format!("= {} must lie in [0, 1]", s.rho_infinity)
+            );
+        }
+
+        // Imposed flows.
+        let fl = &self.flow;
+        if fx.has(Effect::ShearFlow) {
+            match fl.wall_speed {
+                None => bad!(
+                    "flow.wall_speed",
+                    "is missing; the \"shear_flow\" effect needs the wall speed (m/s)".into()
+                ),
+                Some(u) if !(u.is_finite() && u != 0.0) => bad!(
+                    "flow.wall_speed",
+                    format!("= {u} must be finite and nonzero (m/s)")
+                ),
+                _ => {}
+            }
+        } else if fl.wall_speed.is_some() {
+            bad!(
+                "flow.wall_speed",
+                "is set but \"shear_flow\" is not in effects; add it or remove the value".into()
+            );
+        }
+        if fx.has(Effect::PressureFlow) {
+            match (fl.mean_inflow_velocity, fl.pressure_drop) {
+                (None, None) => bad!("flow.mean_inflow_velocity", "is missing; \"pressure_flow\" needs mean_inflow_velocity (m/s) or pressure_drop (Pa)".into()),
+                (Some(_), Some(_)) => bad!("flow.pressure_drop", "and mean_inflow_velocity are both given; give one".into()),
+                (Some(u), None) if !u.is_finite() => bad!("flow.mean_inflow_velocity", "must be finite (m/s)".into()),
+                (None, Some(dp)) if !dp.is_finite() => bad!("flow.pressure_drop", "must be finite (Pa)".into()),
+                _ => {}
+            }
+        } else if fl.mean_inflow_velocity.is_some() || fl.pressure_drop.is_some() {
+            bad!("flow.mean_inflow_velocity", "an inflow or pressure drop is set but \"pressure_flow\" is not in effects; add it or remove the value".into());
+        }
+
+        // Time.
+        let t = &self.time;
+        if !positive(t.step) {
+            bad!(
+                "time.step",
+                format!(
+                    "= {} must be > 0 (s); 1e-4..1e-3 suits the seed's cases",
+                    t.step
+                )
+            );
+        }
+        if !positive(t.end) {
+            bad!("time.end", format!("= {} must be > 0 (s)", t.end));
+        } else if positive(t.step) && t.step > t.end {
+            bad!(
+                "time.step",
+                format!("= {} is longer than time.end = {} (s)", t.step, t.end)
+            );
+        }
+        if let Some(o) = t.output_interval {
+            if !positive(o) {
+                bad!("time.output_interval", format!("= {o} must be > 0 (s)"));
+            } else if positive(t.step) && o < t.step * (1.0 - 1e-9) {
+                bad!("time.output_interval", format!("= {o} is shorter than time.step = {} (s); outputs are written at window ends", t.step));
+            }
+        }
+        if let Some(m) = t.min_step {
+            if !positive(m) || (positive(t.step) && m > t.step) {
+                bad!(
+                    "time.min_step",
+                    format!("= {m} must be > 0 and <= time.step (s)")
+                );
+            }
+        }
+
+        // Coupling.
+        let c = &self.coupling;
+        if !(c.initial_relaxation > 0.0 && c.initial_relaxation <= 1.0) {
+            bad!(
+                "coupling.initial_relaxation",
+                format!("= {} must lie in (0, 1]", c.initial_relaxation)
+            );
+        }
+        if !(c.relative_tolerance > 0.0 && c.relative_tolerance < 1.0) {
+            bad!(
+                "coupling.relative_tolerance",
+                format!("= {} must lie in (0, 1)", c.relative_tolerance)
+            );
+        }
+        if !(c.absolute_tolerance >= 0.0 && c.absolute_tolerance.is_finite()) {
+            bad!(
+                "coupling.absolute_tolerance",
+                format!("= {} must be >= 0 (m)", c.absolute_tolerance)
+            );
+        }
+        if c.max_iterations == 0 {
+            bad!("coupling.max_iterations", "= 0 must be >= 1".into());
+        }
+        if !(c.filter_limit > 0.0 && c.filter_limit < 1.0) {
+            bad!(
+                "coupling.filter_limit",
+                format!("= {} must lie in (0, 1)", c.filter_limit)
+            );
+        }
+        if c.acceleration == AccelerationKind::IqnIls && c.max_used_iterations == 0 {
+            bad!(
+                "coupling.max_used_iterations",
+                "= 0 leaves IQN-ILS no columns; use >= 1".into()
+            );
+        }
+
+        // Mesh.
+        let m = &self.mesh;
+        let a = self.particle_radius();
+        if let Some(h) = m.particle_spacing {
+            if !positive(h) || (a > 0.0 && h > a) {
+                bad!(
+                    "mesh.particle_spacing",
+                    format!("= {h} must be > 0 and <= the particle radius {a:.3e} (m)")
+                );
+            }
+        }
+        if let Some(h) = m.far_spacing {
+            if !positive(h) || h > 0.5 * self.channel.height {
+                bad!(
+                    "mesh.far_spacing",
+                    format!("= {h} must be > 0 and <= half the channel height (m)")
+                );
+            } else if h < self.particle_spacing() {
+                bad!(
+                    "mesh.far_spacing",
+                    format!(
+                        "= {h} must be >= mesh.particle_spacing = {:.3e} (m)",
+                        self.particle_spacing()
+                    )
+                );
+            }
+        }
+        if !(m.remesh_min_quality >= 0.0 && m.remesh_min_quality < 1.0) {
+            bad!(
+                "mesh.remesh_min_quality",
+                format!("= {} must lie in [0, 1)", m.remesh_min_quality)
+            );
+        }
+        if let Some(file) = &m.file {
+            if let Err(e) = crate::gmsh::check_readable(file) {
+                bad!("mesh.file", e);
+            }
+        }
+        if m.symmetric
+            && (p.centre[1].abs() > 1e-15 || (p.angle_deg.rem_euclid(90.0)).abs() > 1e-12)
+        {
+            bad!("mesh.symmetric", format!("needs a particle on the centreline (centre y = 0) at 0 or 90 deg; this one has y = {}, angle {} deg", p.centre[1], p.angle_deg));
+        }
+
+        // Outputs.
+        for (name, list) in [
+            ("output.outline_times", &self.output.outline_times),
+            ("output.flow_field_times", &self.output.flow_field_times),
+        ] {
+            for &tt in list {
+                if !(tt.is_finite() && tt >= 0.0 && tt <= t.end * (1.0 + 1e-9)) {
+                    bad!(
+                        name,
+                        format!(
+                            "contains {tt}; times must lie in [0, time.end = {}] (s)",
+                            t.end
+                        )
+                    );
+                }
+            }
+        }
+        if self.output.folder.as_os_str().is_empty() {
+            bad!("output.folder", "must not be empty".into());
+        }
+        out
+    }
+
+    /// Sets a dotted key (e.g. `solid.shear_modulus`) from a TOML literal (or bare string) and
+    /// re-parses; used by `ekfsi sweep --vary`.
+    pub fn with_value(&self, key: &str, literal: &str) -> Result<Scene, String> {
+        let mut doc = toml::Value::try_from(self).map_err(|e| e.to_string())?;
+        let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {literal}")) {
+            Ok(t) => t["v"].clone(),
+            Err(_) => toml::Value::String(literal.to_string()),
+        };
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut cur = &mut doc;
+        for (i, part) in parts.iter().enumerate() {
+            let table = cur
+                .as_table_mut()
+                .ok_or_else(|| format!("`{key}`: `{}` is not a table", parts[..i].join(".")))?;
+            if i + 1 == parts.len() {
+                table.insert(part.to_string(), value.clone());
+                break;
+            }
+            cur = table
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(Default::default()));
+        }
+        let text = toml::to_string(&doc).map_err(|e| e.to_string())?;
+        Scene::from_toml_str(&text).map_err(|m| format!("--vary {key}={literal}: {m}"))
+    }
+
+    /// The scene as TOML (the "resolved scene" written into every run folder).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialise: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_is_fig7b_and_valid() {
+        let s = Scene::default();
+        assert_eq!(s.particle.shape, ParticleShape::Capsule);
+        assert_eq!(s.particle.length, Some(12e-6));
+        assert_eq!(s.particle.radius, Some(1e-6));
+        assert_eq!(s.particle.centre, [-20e-6, 0.0]);
+        assert_eq!(s.particle.angle_deg, 90.0);
+        assert_eq!(s.electrokinetics.field_strength, Some(10e3));
+        assert_eq!(s.electrokinetics.zeta_particle, -50e-3);
+        assert_eq!(s.channel.height, 50e-6);
+        assert_eq!(s.channel.length, 100e-6);
+        assert_eq!(s.solid.shear_modulus, Some(25.0));
+        assert_eq!(s.time.end, 32e-3);
+        assert!(s.effect_set().has(Effect::Dep));
+        assert!(s.validate().is_empty(), "{:?}", s.validate());
+    }
+
+    #[test]
+    fn resolved_scene_round_trips() {
+        let s = Scene::default();
+        let back = Scene::from_toml_str(&s.to_toml()).unwrap();
+        assert_eq!(s, back);
+    }
+
+    #[test]
+    fn unknown_key_names_nearest() {
+        let text = DEFAULT_SCENE_TOML.replace("viscosity = 1e-3", "viscosty = 1e-3");
+        let e = Scene::from_toml_str(&text).unwrap_err();
+        assert!(
+            e.contains("`fluid.viscosty`") && e.contains("did you mean `fluid.viscosity`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn with_value_sets_dotted_key() {
+        let s = Scene::default()
+            .with_value("solid.shear_modulus", "50")
+            .unwrap();
+        assert_eq!(s.solid.shear_modulus, Some(50.0));
+        let s = Scene::default().with_value("solid.model", "rigid");
+        assert!(s.is_ok());
+        assert!(Scene::default()
+            .with_value("solid.shear_modulu", "5")
+            .is_err());
+    }
+
+    #[test]
+    fn edit_distance_basics() {
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(
+            nearest("viscosty", &["density", "viscosity"]),
+            Some("viscosity")
+        );
+    }
+}
