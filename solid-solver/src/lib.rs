@@ -1,1 +1,42 @@
-//! solid-solver
+//! `solid-solver`: the particle models of ekfsi (issue 4, DESIGN.md §1, seed eqs. 9–12).
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`material`] | constitutive laws at a quadrature point (`P`, `∂P/∂F`): neo-Hookean (incompressible / nearly incompressible), St. Venant–Kirchhoff, linear |
+//! | [`hyperelastic`] | [`HyperelasticSolid`]: P2 (–P1 mixed) total-Lagrangian assembler, Newton + line search, Newmark / generalised-α, loads |
+//! | [`rigid`] | [`RigidBody`]: 3-DOF participant with the same interface |
+//! | [`participant`] | the [`SolidParticipant`] trait, [`InterfaceMotion`], [`SolidError`] |
+//! | [`config`] | [`SolidConfig`], [`MaterialModel`], [`TimeIntegration`], supports, tractions |
+//!
+//! Units at this crate's boundary are SI: m, s, kg/m³, Pa, N/m per unit depth
+//! for nodal forces. A scene switches models by changing
+//! [`SolidConfig::material`]: [`build_solid`] returns the right participant.
+
+pub mod config;
+pub mod hyperelastic;
+pub mod material;
+pub mod participant;
+pub mod rigid;
+
+pub use config::{
+    EdgeTraction, MaterialModel, NewtonSettings, SolidConfig, Support, TimeIntegration,
+};
+pub use hyperelastic::{HyperelasticSolid, StepStats};
+pub use participant::{InterfaceMotion, SolidError, SolidParticipant};
+pub use rigid::RigidBody;
+
+use fem_kernel::mesh::TriMesh;
+
+/// The participant for `config.material`: a [`RigidBody`] for `Rigid`, else a
+/// [`HyperelasticSolid`]. `interface_nodes` are solid node indices in interface
+/// order (counter-clockwise, contracts.md).
+pub fn build_solid(
+    mesh: TriMesh,
+    interface_nodes: Vec<usize>,
+    config: SolidConfig,
+) -> Result<Box<dyn SolidParticipant>, SolidError> {
+    Ok(match config.material {
+        MaterialModel::Rigid => Box::new(RigidBody::new(mesh, interface_nodes, &config)?),
+        _ => Box::new(HyperelasticSolid::new(mesh, interface_nodes, config)?),
+    })
+}

@@ -1,0 +1,223 @@
+//! Scene-facing configuration of a solid participant (SI units throughout).
+
+use crate::material::{LinearElastic, Material, NeoHookean, StVenantKirchhoff, Volumetric};
+use serde::{Deserialize, Serialize};
+
+/// The particle model: a choice, not an effect (DESIGN.md §6).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum MaterialModel {
+    /// Incompressible neo-Hookean, `W = G/2 (I_c − 3)`, `J = 1` (mixed P2–P1). G in Pa.
+    NeoHookean { shear_modulus: f64 },
+    /// Nearly incompressible neo-Hookean with bulk modulus κ (Pa), mixed P2–P1.
+    NeoHookeanNearlyIncompressible {
+        shear_modulus: f64,
+        bulk_modulus: f64,
+    },
+    /// Compressible St. Venant–Kirchhoff: μ (Pa), Poisson's ratio ν (−).
+    StVenantKirchhoff {
+        shear_modulus: f64,
+        poisson_ratio: f64,
+    },
+    /// Linear elasticity: μ (Pa), ν (−).
+    LinearElastic {
+        shear_modulus: f64,
+        poisson_ratio: f64,
+    },
+    /// Rigid body (3 DOF), see [`crate::rigid::RigidBody`].
+    Rigid,
+}
+
+impl MaterialModel {
+    /// The constitutive law, or `None` for `Rigid`. Errors name the bad field.
+    pub fn law(&self) -> Result<Option<Box<dyn Material>>, String> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "material: {name} must be a positive finite number (Pa), got {v}"
+                ))
+            }
+        };
+        let nu = |v: f64| {
+            if v.is_finite() && v > -1.0 && v < 0.5 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "material: poisson_ratio must lie in (−1, 0.5), got {v}; for ν → 0.5 use a \
+                     neo-Hookean mixed model"
+                ))
+            }
+        };
+        Ok(match *self {
+            MaterialModel::NeoHookean { shear_modulus } => {
+                pos("shear_modulus", shear_modulus)?;
+                Some(Box::new(NeoHookean {
+                    shear_modulus,
+                    volumetric: Volumetric::Incompressible,
+                }))
+            }
+            MaterialModel::NeoHookeanNearlyIncompressible {
+                shear_modulus,
+                bulk_modulus,
+            } => {
+                pos("shear_modulus", shear_modulus)?;
+                pos("bulk_modulus", bulk_modulus)?;
+                Some(Box::new(NeoHookean {
+                    shear_modulus,
+                    volumetric: Volumetric::Penalty { bulk_modulus },
+                }))
+            }
+            MaterialModel::StVenantKirchhoff {
+                shear_modulus,
+                poisson_ratio,
+            } => {
+                pos("shear_modulus", shear_modulus)?;
+                nu(poisson_ratio)?;
+                Some(Box::new(StVenantKirchhoff::from_shear_poisson(
+                    shear_modulus,
+                    poisson_ratio,
+                )))
+            }
+            MaterialModel::LinearElastic {
+                shear_modulus,
+                poisson_ratio,
+            } => {
+                pos("shear_modulus", shear_modulus)?;
+                nu(poisson_ratio)?;
+                Some(Box::new(LinearElastic::from_shear_poisson(
+                    shear_modulus,
+                    poisson_ratio,
+                )))
+            }
+            MaterialModel::Rigid => None,
+        })
+    }
+}
+
+/// Time discretisation of `ρ ∂²w/∂t²`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum TimeIntegration {
+    /// No inertia: equilibrium at every step (supported bodies only).
+    QuasiStatic,
+    /// Newmark average acceleration (β = ¼, γ = ½): trapezoidal, undamped, 2nd order.
+    NewmarkAverageAcceleration,
+    /// Chung–Hulbert generalised-α with spectral radius at infinity `rho_inf ∈ [0, 1]`
+    /// (1: no numerical damping; 0: asymptotic annihilation).
+    GeneralizedAlpha { rho_inf: f64 },
+}
+
+impl TimeIntegration {
+    /// `(α_m, α_f, β, γ)` in the convention `x_{n+1−α} = (1−α) x_{n+1} + α x_n`.
+    pub fn coefficients(&self) -> Result<Option<(f64, f64, f64, f64)>, String> {
+        Ok(match *self {
+            TimeIntegration::QuasiStatic => None,
+            TimeIntegration::NewmarkAverageAcceleration => Some((0.0, 0.0, 0.25, 0.5)),
+            TimeIntegration::GeneralizedAlpha { rho_inf } => {
+                if !(0.0..=1.0).contains(&rho_inf) {
+                    return Err(format!(
+                        "time_integration: generalised-α rho_inf must lie in [0, 1], got {rho_inf}"
+                    ));
+                }
+                let am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+                let af = rho_inf / (rho_inf + 1.0);
+                let gamma = 0.5 - am + af;
+                let beta = 0.25 * (1.0 - am + af).powi(2);
+                Some((am, af, beta, gamma))
+            }
+        })
+    }
+}
+
+/// Zero displacement of some components on a named boundary part.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Support {
+    /// Boundary part name (e.g. "clamped").
+    pub part: String,
+    /// Fix the x component.
+    pub fix_x: bool,
+    /// Fix the y component.
+    pub fix_y: bool,
+}
+
+impl Support {
+    /// Both components fixed.
+    pub fn clamped(part: &str) -> Self {
+        Support {
+            part: part.to_string(),
+            fix_x: true,
+            fix_y: true,
+        }
+    }
+}
+
+/// A dead-load traction (Pa, force per reference length per unit depth) on a part.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EdgeTraction {
+    /// Boundary part name.
+    pub part: String,
+    /// Traction vector (Pa) per unit reference length.
+    pub traction: [f64; 2],
+}
+
+/// Newton settings (tolerances on the nondimensional residual, see
+/// [`crate::hyperelastic`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NewtonSettings {
+    /// Iteration limit per step.
+    pub max_iterations: usize,
+    /// Converged when `|r| ≤ rel_tol · max(|r₀|, |f_ext|)` ...
+    pub rel_tol: f64,
+    /// ... or `|r| ≤ abs_tol`.
+    pub abs_tol: f64,
+    /// Backtracking halvings allowed per iteration.
+    pub max_line_search: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings {
+            max_iterations: 30,
+            rel_tol: 1e-10,
+            abs_tol: 1e-13,
+            max_line_search: 8,
+        }
+    }
+}
+
+/// Everything a scene says about its particle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolidConfig {
+    /// Constitutive model (or `Rigid`).
+    pub material: MaterialModel,
+    /// Density ρ_p (kg/m³).
+    pub density: f64,
+    /// Time integration.
+    pub time_integration: TimeIntegration,
+    /// Dirichlet supports (empty: free-floating body).
+    pub supports: Vec<Support>,
+    /// Gravity (m/s²), body force ρ g.
+    pub gravity: [f64; 2],
+    /// Dead-load edge tractions.
+    pub tractions: Vec<EdgeTraction>,
+    /// Newton settings.
+    pub newton: NewtonSettings,
+    /// Triangle quadrature degree (4 is exact for the P2 mass matrix on straight elements).
+    pub quadrature_degree: usize,
+}
+
+impl SolidConfig {
+    /// A free-floating particle (no supports, no body load) with Newmark average acceleration.
+    pub fn free_particle(material: MaterialModel, density: f64) -> Self {
+        SolidConfig {
+            material,
+            density,
+            time_integration: TimeIntegration::NewmarkAverageAcceleration,
+            supports: Vec::new(),
+            gravity: [0.0, 0.0],
+            tractions: Vec::new(),
+            newton: NewtonSettings::default(),
+            quadrature_degree: 4,
+        }
+    }
+}

@@ -1,0 +1,1131 @@
+//! Finite-strain solid on P2 triangles: total Lagrangian, plane strain, Newton
+//! with the consistent tangent and a backtracking line search.
+//!
+//! # Weak form (seed eqs. 9–12, DESIGN.md §1)
+//!
+//! Unknowns: displacement `u` (P2, every node) and, for mixed laws, pressure
+//! `p` (P1, every vertex). With `P(F)` the law's first Piola–Kirchhoff stress
+//! ([`crate::material`]) and `cof F = J F⁻ᵀ`:
+//!
+//! ```text
+//! R_u(v) = ∫ ρ ü·v dX + ∫ (P(F) − p cof F) : ∇v dX − ∫ ρ g·v dX − ∫_Γt t·v dS − Σ_k f_k·v(X_k) = 0
+//! R_p(q) = −∫ q (J − 1 + p/κ) dX = 0              (1/κ = 0 when incompressible)
+//! ```
+//!
+//! The Newton matrix is symmetric:
+//! `[[K_uu, K_upᵀ], [K_up, −C]]`, `K_uu = ∫ ∇v:(A − p ∂cof/∂F):∇δu + c_m ∫ ρ v·δu`,
+//! `K_up = −∫ q cof F : ∇δu`, `C = ∫ q δp / κ`; it is factorised by the kernel's
+//! sign-regularised LDLᵀ (+1 on displacement, −1 on pressure dofs).
+//!
+//! # Time integration
+//!
+//! Chung–Hulbert generalised-α (Newmark average acceleration is `α_m = α_f = 0`):
+//! inertia at `t_{n+1−α_m}`, elastic force and external load at `t_{n+1−α_f}`,
+//! while the pressure (a Lagrange multiplier) and the constraint are taken at
+//! `t_{n+1}` so that `J = 1` holds at every accepted step.
+//!
+//! # Scaling
+//!
+//! Internally lengths are divided by `L` (largest extent of the reference mesh)
+//! and stresses by `S` (the law's reference modulus); residuals are forces per
+//! unit depth divided by `S·L`. Time stays in seconds, so the nondimensional
+//! density is `ρ L²/S` (s²). Every public quantity is SI.
+
+use crate::config::SolidConfig;
+use crate::material::{cofactor, det, Mat2, Material, Volumetric, COFACTOR_DERIVATIVE};
+use crate::participant::{InterfaceMotion, SolidError, SolidParticipant};
+use fem_kernel::element::{EdgeSample, P2Element};
+use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
+use fem_kernel::mesh::TriMesh;
+use fem_kernel::quadrature::LineQuadrature;
+use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
+use std::sync::Arc;
+use std::time::Instant;
+use tracing::{debug, info};
+
+/// Statistics of the last `solve_step` (or `solve_static`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Newton iterations (matrix factorisations).
+    pub iterations: usize,
+    /// Nondimensional residual norm before each iteration and at convergence.
+    pub residuals: Vec<f64>,
+    /// Line-search step lengths taken.
+    pub step_lengths: Vec<f64>,
+    /// Wall time (s) in assembly (residual + tangent), factorisation, and solves.
+    pub assembly_seconds: f64,
+    pub factor_seconds: f64,
+    pub solve_seconds: f64,
+}
+
+#[derive(Clone, Debug)]
+struct State {
+    time: f64,
+    /// Displacement (nondimensional), 2 per node, interleaved.
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    /// Pressure (nondimensional) per vertex (empty if not mixed).
+    p: Vec<f64>,
+    /// Total external load vector (nondimensional) at this state.
+    ext: Vec<f64>,
+}
+
+/// How one assembly pass weights its terms.
+struct Mode<'a> {
+    /// Accepted displacement `u_n` for the α_f interpolation.
+    u_n: &'a [f64],
+    /// α_f (0 for quasi-static and Newmark).
+    af: f64,
+    /// Acceleration at `t_{n+1−α_m}` per u dof, if inertia is on.
+    a_alpha: Option<&'a [f64]>,
+    /// Coefficient of the mass matrix in the tangent.
+    c_mass: f64,
+    /// Assemble only mass and constraint blocks (initial acceleration).
+    mass_only: bool,
+}
+
+/// The P2(–P1) finite-strain solid participant (neo-Hookean, SVK, linear).
+pub struct HyperelasticSolid {
+    mesh: TriMesh,
+    material: Box<dyn Material>,
+    config: SolidConfig,
+    inv_bulk_nd: f64,
+    mixed: bool,
+    length_scale: f64,
+    stress_scale: f64,
+    density_nd: f64,
+    integrator: Option<(f64, f64, f64, f64)>,
+    interface_nodes: Vec<usize>,
+    n_u: usize,
+    n_dof: usize,
+    n_q: usize,
+    q_n: Vec<[f64; 6]>,
+    q_l: Vec<[f64; 3]>,
+    el_dn: Vec<[[f64; 2]; 6]>,
+    el_jxw: Vec<f64>,
+    el_dofs: Vec<Vec<usize>>,
+    scatter: ScatterMap,
+    matrix: CscMatrix,
+    linear: SparseSolver,
+    using_lu: bool,
+    fixed: Vec<bool>,
+    dead_load: Vec<f64>,
+    load_factor: f64,
+    accepted: State,
+    trial: State,
+    saved: State,
+    trial_is_guess: bool,
+    needs_initial_acceleration: bool,
+    stats: StepStats,
+}
+
+fn cfg(msg: impl Into<String>) -> SolidError {
+    SolidError::Config(msg.into())
+}
+
+impl HyperelasticSolid {
+    /// Build from a reference mesh (m), the interface node list (solid node
+    /// indices in interface order; may be empty) and a configuration whose
+    /// material is not `Rigid`.
+    pub fn new(
+        mesh: TriMesh,
+        interface_nodes: Vec<usize>,
+        config: SolidConfig,
+    ) -> Result<Self, SolidError> {
+        mesh.validate().map_err(|e| cfg(format!("mesh: {e}")))?;
+        if mesh.n_elements() == 0 {
+            return Err(cfg("mesh: the solid mesh has no elements"));
+        }
+        let material = config.material.law().map_err(cfg)?.ok_or_else(|| {
+            cfg("material: Rigid is served by RigidBody, not HyperelasticSolid (use build_solid)")
+        })?;
+        let integrator = config.time_integration.coefficients().map_err(cfg)?;
+        if integrator.is_some() && !(config.density.is_finite() && config.density > 0.0) {
+            return Err(cfg(format!(
+                "density: a dynamic solid needs a positive density (kg/m³), got {}",
+                config.density
+            )));
+        }
+        if config.gravity.iter().any(|g| !g.is_finite()) {
+            return Err(cfg("gravity: must be finite (m/s²)"));
+        }
+        for &k in &interface_nodes {
+            if k >= mesh.n_nodes() {
+                return Err(cfg(format!(
+                    "interface_nodes: node {k} is out of range (mesh has {} nodes)",
+                    mesh.n_nodes()
+                )));
+            }
+        }
+        let n_nodes = mesh.n_nodes();
+        let n_u = 2 * n_nodes;
+        let mut fixed = vec![false; n_u];
+        for s in &config.supports {
+            let part = mesh
+                .require_part(&s.part)
+                .map_err(|e| cfg(format!("supports: {e}")))?;
+            for k in mesh.part_nodes(part) {
+                fixed[2 * k] |= s.fix_x;
+                fixed[2 * k + 1] |= s.fix_y;
+            }
+        }
+        let n_fixed = fixed.iter().filter(|&&f| f).count();
+        if integrator.is_none() && n_fixed < 3 {
+            return Err(cfg(
+                "time_integration: a quasi-static solid needs supports that remove the rigid-body \
+                 motions; this body is free-floating (no or too few supported dofs), which is \
+                 singular without inertia. Use NewmarkAverageAcceleration or GeneralizedAlpha \
+                 with a positive density, or add a Support",
+            ));
+        }
+        let volumetric = material.volumetric();
+        let mixed = volumetric != Volumetric::Displacement;
+        let n_vertices = mesh.n_vertices;
+        let n_p = if mixed { n_vertices } else { 0 };
+        let n_dof = n_u + n_p;
+        fixed.resize(n_dof, false);
+
+        // Scales.
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for x in &mesh.nodes {
+            for c in 0..2 {
+                lo[c] = lo[c].min(x[c]);
+                hi[c] = hi[c].max(x[c]);
+            }
+        }
+        let length_scale = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if !(length_scale.is_finite() && length_scale > 0.0) {
+            return Err(cfg("mesh: node coordinates are degenerate or not finite"));
+        }
+        let stress_scale = material.reference_modulus();
+        let inv_bulk_nd = match volumetric {
+            Volumetric::Penalty { bulk_modulus } => stress_scale / bulk_modulus,
+            _ => 0.0,
+        };
+        let density_nd = config.density * length_scale * length_scale / stress_scale;
+
+        // Tabulate the reference geometry (nondimensional coordinates).
+        let deg = config.quadrature_degree.clamp(2, 8);
+        let mut el = P2Element::new(deg);
+        let n_q = el.n_q();
+        let mut el_dn = Vec::with_capacity(mesh.n_elements() * n_q);
+        let mut el_jxw = Vec::with_capacity(mesh.n_elements() * n_q);
+        for e in 0..mesh.n_elements() {
+            let mut c = mesh.element_coords(e);
+            for x in c.iter_mut() {
+                x[0] /= length_scale;
+                x[1] /= length_scale;
+            }
+            let min_det = el.reinit(&c);
+            if min_det <= 0.0 {
+                return Err(cfg(format!(
+                    "mesh: element {e} is inverted or degenerate in the reference configuration"
+                )));
+            }
+            el_dn.extend_from_slice(&el.dn);
+            el_jxw.extend_from_slice(&el.jxw);
+        }
+        let q_n = el.n.clone();
+        let q_l = el.l.clone();
+        let el_dofs: Vec<Vec<usize>> = mesh
+            .elements
+            .iter()
+            .map(|c| {
+                let mut d: Vec<usize> = c.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect();
+                if mixed {
+                    d.extend(c[..3].iter().map(|&v| n_u + v));
+                }
+                d
+            })
+            .collect();
+        let pattern = Arc::new(SparsityPattern::from_cliques(
+            n_dof,
+            el_dofs.iter().map(|d| d.as_slice()),
+        ));
+        let scatter = pattern.scatter_map(el_dofs.iter().map(|d| d.as_slice()));
+        let matrix = CscMatrix::zeros(pattern);
+        let linear = if mixed {
+            let signs: Vec<i8> = (0..n_dof).map(|i| if i < n_u { 1 } else { -1 }).collect();
+            SparseSolver::signed_ldlt(signs, Parallelism::Sequential)
+        } else {
+            SparseSolver::signed_ldlt(vec![1; n_dof], Parallelism::Sequential)
+        };
+
+        let state = State {
+            time: 0.0,
+            u: vec![0.0; n_u],
+            v: vec![0.0; n_u],
+            a: vec![0.0; n_u],
+            p: vec![0.0; n_p],
+            ext: vec![0.0; n_u],
+        };
+        let mut solid = HyperelasticSolid {
+            material,
+            inv_bulk_nd,
+            mixed,
+            length_scale,
+            stress_scale,
+            density_nd,
+            integrator,
+            interface_nodes,
+            n_u,
+            n_dof,
+            n_q,
+            q_n,
+            q_l,
+            el_dn,
+            el_jxw,
+            el_dofs,
+            scatter,
+            matrix,
+            linear,
+            using_lu: false,
+            fixed,
+            dead_load: vec![0.0; n_u],
+            load_factor: 1.0,
+            accepted: state.clone(),
+            trial: state.clone(),
+            saved: state,
+            trial_is_guess: false,
+            needs_initial_acceleration: integrator.is_some(),
+            stats: StepStats::default(),
+            mesh,
+            config,
+        };
+        solid.dead_load = solid.assemble_dead_load()?;
+        solid.accepted.ext = solid.dead_load.clone();
+        solid.trial.ext = solid.dead_load.clone();
+        solid.saved.ext = solid.dead_load.clone();
+        info!(
+            model = solid.material.name(),
+            nodes = n_nodes,
+            elements = solid.mesh.n_elements(),
+            dofs = n_dof,
+            length_scale,
+            stress_scale,
+            "solid solver ready"
+        );
+        Ok(solid)
+    }
+
+    /// Body force and edge tractions (nondimensional, at load factor 1).
+    fn assemble_dead_load(&self) -> Result<Vec<f64>, SolidError> {
+        let (l, s) = (self.length_scale, self.stress_scale);
+        let mut f = vec![0.0; self.n_u];
+        let g = self.config.gravity;
+        if g != [0.0, 0.0] {
+            let b = [
+                self.config.density * g[0] * l / s,
+                self.config.density * g[1] * l / s,
+            ];
+            for (e, c) in self.mesh.elements.iter().enumerate() {
+                for q in 0..self.n_q {
+                    let w = self.el_jxw[e * self.n_q + q];
+                    for a in 0..6 {
+                        let nw = self.q_n[q][a] * w;
+                        f[2 * c[a]] += nw * b[0];
+                        f[2 * c[a] + 1] += nw * b[1];
+                    }
+                }
+            }
+        }
+        let rule = LineQuadrature::gauss(3);
+        for t in &self.config.tractions {
+            if t.traction.iter().any(|v| !v.is_finite()) {
+                return Err(cfg(format!(
+                    "tractions: traction on '{}' must be finite (Pa)",
+                    t.part
+                )));
+            }
+            let part = self
+                .mesh
+                .require_part(&t.part)
+                .map_err(|e| cfg(format!("tractions: {e}")))?;
+            let tn = [t.traction[0] / s, t.traction[1] / s];
+            for edge in self.mesh.part_edges(part) {
+                let xs = edge.nodes.map(|k| {
+                    let x = self.mesh.nodes[k];
+                    [x[0] / l, x[1] / l]
+                });
+                let smp = EdgeSample::new(xs, &rule);
+                for (qn, w) in smp.n.iter().zip(&smp.jxw) {
+                    for (a, &k) in edge.nodes.iter().enumerate() {
+                        f[2 * k] += qn[a] * w * tn[0];
+                        f[2 * k + 1] += qn[a] * w * tn[1];
+                    }
+                }
+            }
+        }
+        Ok(f)
+    }
+
+    /// Scale the body force and edge tractions (e.g. load stepping), default 1.
+    pub fn set_load_factor(&mut self, factor: f64) {
+        self.load_factor = factor;
+    }
+
+    /// The reference mesh (m).
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+
+    /// The constitutive law.
+    pub fn material(&self) -> &dyn Material {
+        &*self.material
+    }
+
+    /// Statistics (residual history, timings) of the last solve.
+    pub fn last_step_stats(&self) -> &StepStats {
+        &self.stats
+    }
+
+    /// Number of unknowns (displacement + pressure).
+    pub fn n_dofs(&self) -> usize {
+        self.n_dof
+    }
+
+    /// Set the accepted state: displacement (m) and velocity (m/s) of every node;
+    /// pressure reset to zero, acceleration recomputed on the next dynamic step.
+    pub fn set_state(
+        &mut self,
+        displacement: &[[f64; 2]],
+        velocity: &[[f64; 2]],
+    ) -> Result<(), SolidError> {
+        let n = self.mesh.n_nodes();
+        if displacement.len() != n || velocity.len() != n {
+            return Err(cfg(format!(
+                "set_state: displacement and velocity need one entry per node ({n}), got {} and {}",
+                displacement.len(),
+                velocity.len()
+            )));
+        }
+        let l = self.length_scale;
+        for k in 0..n {
+            for c in 0..2 {
+                let (d, v) = (displacement[k][c], velocity[k][c]);
+                if !(d.is_finite() && v.is_finite()) {
+                    return Err(SolidError::NonFinite(format!("set_state: node {k}")));
+                }
+                self.accepted.u[2 * k + c] = d / l;
+                self.accepted.v[2 * k + c] = v / l;
+                self.accepted.a[2 * k + c] = 0.0;
+            }
+        }
+        self.accepted.p.iter_mut().for_each(|p| *p = 0.0);
+        self.trial = self.accepted.clone();
+        self.trial_is_guess = false;
+        self.needs_initial_acceleration = self.integrator.is_some();
+        Ok(())
+    }
+
+    /// One assembly pass: internal + inertial residual (without external load) and,
+    /// if `want_matrix`, the tangent into `self.matrix`. Returns the residual and
+    /// the minimum `det F` over quadrature points.
+    fn assemble(
+        &mut self,
+        u: &[f64],
+        p: &[f64],
+        mode: &Mode,
+        want_matrix: bool,
+    ) -> (Vec<f64>, f64) {
+        let mut r = vec![0.0; self.n_dof];
+        if want_matrix {
+            self.matrix.set_zero();
+        }
+        let nl = if self.mixed { 15 } else { 12 };
+        let mut local = vec![0.0; nl * nl];
+        let mut rl = vec![0.0; nl];
+        let mut min_j = f64::INFINITY;
+        let w_el = 1.0 - mode.af;
+        let inertia = mode.a_alpha.is_some() || mode.mass_only;
+        for e in 0..self.mesh.n_elements() {
+            let c = self.mesh.elements[e];
+            let mut ul = [[0.0; 2]; 6];
+            let mut ua = [[0.0; 2]; 6];
+            let mut acc = [[0.0; 2]; 6];
+            for a in 0..6 {
+                for i in 0..2 {
+                    let d = 2 * c[a] + i;
+                    ul[a][i] = u[d];
+                    ua[a][i] = w_el * u[d] + mode.af * mode.u_n[d];
+                    if let Some(aa) = mode.a_alpha {
+                        acc[a][i] = aa[d];
+                    }
+                }
+            }
+            let pl = if self.mixed {
+                [p[c[0]], p[c[1]], p[c[2]]]
+            } else {
+                [0.0; 3]
+            };
+            rl.iter_mut().for_each(|v| *v = 0.0);
+            if want_matrix {
+                local.iter_mut().for_each(|v| *v = 0.0);
+            }
+            for q in 0..self.n_q {
+                let dn = &self.el_dn[e * self.n_q + q];
+                let w = self.el_jxw[e * self.n_q + q];
+                let grad = |x: &[[f64; 2]; 6]| -> Mat2 {
+                    let mut f = [[1.0, 0.0], [0.0, 1.0]];
+                    for a in 0..6 {
+                        for i in 0..2 {
+                            for jj in 0..2 {
+                                f[i][jj] += x[a][i] * dn[a][jj];
+                            }
+                        }
+                    }
+                    f
+                };
+                let f1 = grad(&ul);
+                let j1 = det(&f1);
+                min_j = min_j.min(j1);
+                // Elastic stress at the α_f point.
+                let (pk, tangent) = if mode.mass_only {
+                    ([[0.0; 2]; 2], [[0.0; 4]; 4])
+                } else {
+                    let fa = if mode.af == 0.0 { f1 } else { grad(&ua) };
+                    let (mut pk, mut t) = self.material.stress_and_tangent(&fa);
+                    let inv_s = 1.0 / self.stress_scale;
+                    for row in pk.iter_mut() {
+                        for v in row.iter_mut() {
+                            *v *= inv_s;
+                        }
+                    }
+                    for row in t.iter_mut() {
+                        for v in row.iter_mut() {
+                            *v *= inv_s * w_el;
+                        }
+                    }
+                    (pk, t)
+                };
+                let lq = self.q_l[q];
+                let pq = lq[0] * pl[0] + lq[1] * pl[1] + lq[2] * pl[2];
+                let cof = cofactor(&f1);
+                // total stress in the momentum rows
+                let mut ptot = pk;
+                if self.mixed {
+                    for i in 0..2 {
+                        for jj in 0..2 {
+                            ptot[i][jj] -= pq * cof[i][jj];
+                        }
+                    }
+                }
+                let nq = self.q_n[q];
+                let mut aq = [0.0; 2];
+                if let Some(_) = mode.a_alpha {
+                    for a in 0..6 {
+                        aq[0] += nq[a] * acc[a][0];
+                        aq[1] += nq[a] * acc[a][1];
+                    }
+                }
+                for a in 0..6 {
+                    for i in 0..2 {
+                        let mut v = ptot[i][0] * dn[a][0] + ptot[i][1] * dn[a][1];
+                        v += self.density_nd * nq[a] * aq[i];
+                        rl[2 * a + i] += w * v;
+                    }
+                }
+                if self.mixed {
+                    let g = j1 - 1.0 + self.inv_bulk_nd * pq;
+                    for cc in 0..3 {
+                        rl[12 + cc] -= w * lq[cc] * g;
+                    }
+                }
+                if !want_matrix {
+                    continue;
+                }
+                // K_uu: material + geometric-pressure + mass
+                // effective tangent D_iJkL = A_iJkL − p ∂cof_iJ/∂F_kL
+                let mut dmat = tangent;
+                if self.mixed && !mode.mass_only {
+                    for m in 0..4 {
+                        for n in 0..4 {
+                            dmat[m][n] -= pq * COFACTOR_DERIVATIVE[m][n];
+                        }
+                    }
+                }
+                for a in 0..6 {
+                    for i in 0..2 {
+                        let row = 2 * a + i;
+                        // t_kL = Σ_J D_iJkL dN_aJ
+                        let mut t = [[0.0; 2]; 2];
+                        for k in 0..2 {
+                            for l in 0..2 {
+                                t[k][l] = dmat[2 * i][2 * k + l] * dn[a][0]
+                                    + dmat[2 * i + 1][2 * k + l] * dn[a][1];
+                            }
+                        }
+                        for b in 0..6 {
+                            let m_ab = if inertia {
+                                mode.c_mass * self.density_nd * nq[a] * nq[b]
+                            } else {
+                                0.0
+                            };
+                            for k in 0..2 {
+                                let mut v = t[k][0] * dn[b][0] + t[k][1] * dn[b][1];
+                                if i == k {
+                                    v += m_ab;
+                                }
+                                local[row * nl + 2 * b + k] += w * v;
+                            }
+                        }
+                        if self.mixed {
+                            let bcoef = cof[i][0] * dn[a][0] + cof[i][1] * dn[a][1];
+                            for cc in 0..3 {
+                                let v = -w * bcoef * lq[cc];
+                                local[row * nl + 12 + cc] += v;
+                                local[(12 + cc) * nl + row] += v;
+                            }
+                        }
+                    }
+                }
+                if self.mixed && self.inv_bulk_nd != 0.0 {
+                    for cc in 0..3 {
+                        for dd in 0..3 {
+                            local[(12 + cc) * nl + 12 + dd] -=
+                                w * self.inv_bulk_nd * lq[cc] * lq[dd];
+                        }
+                    }
+                }
+            }
+            for (k, &d) in self.el_dofs[e].iter().enumerate() {
+                r[d] += rl[k];
+            }
+            if want_matrix {
+                self.matrix.add_local(&self.scatter, e, &local);
+            }
+        }
+        (r, min_j)
+    }
+
+    fn norm_free(&self, r: &[f64]) -> f64 {
+        r.iter()
+            .zip(&self.fixed)
+            .filter(|(_, &f)| !f)
+            .map(|(v, _)| v * v)
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    fn factor_and_solve(&mut self, rhs: &mut [f64]) -> Result<(), SolidError> {
+        let zeros = vec![0.0; self.n_dof];
+        for (v, &f) in rhs.iter_mut().zip(&self.fixed) {
+            if f {
+                *v = 0.0;
+            }
+        }
+        self.matrix.apply_dirichlet(&self.fixed, &zeros, rhs);
+        let t0 = Instant::now();
+        if let Err(e) = self.linear.factorize(&self.matrix) {
+            if self.mixed || self.using_lu {
+                return Err(SolidError::LinearSolve(e.to_string()));
+            }
+            // An indefinite displacement tangent (e.g. SVK under strong compression):
+            // switch to LU for the rest of the run.
+            info!(error = %e, "solid: LDLᵀ failed on the displacement tangent, switching to LU");
+            self.linear = SparseSolver::lu(Parallelism::Sequential);
+            self.using_lu = true;
+            self.linear
+                .factorize(&self.matrix)
+                .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
+        }
+        let t1 = Instant::now();
+        self.linear
+            .solve_in_place(&self.matrix, rhs)
+            .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
+        let t2 = Instant::now();
+        self.stats.factor_seconds += (t1 - t0).as_secs_f64();
+        self.stats.solve_seconds += (t2 - t1).as_secs_f64();
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return Err(SolidError::NonFinite("Newton increment".into()));
+        }
+        Ok(())
+    }
+
+    /// Consistent initial acceleration `M a₀ = f_ext − f_int(u₀)` (with the
+    /// linearised constraint for mixed laws).
+    fn initial_acceleration(&mut self) -> Result<(), SolidError> {
+        let u = self.accepted.u.clone();
+        let p = self.accepted.p.clone();
+        let un = u.clone();
+        let (r, _) = self.assemble(
+            &u,
+            &p,
+            &Mode {
+                u_n: &un,
+                af: 0.0,
+                a_alpha: None,
+                c_mass: 0.0,
+                mass_only: false,
+            },
+            false,
+        );
+        let mut rhs: Vec<f64> = (0..self.n_dof)
+            .map(|i| {
+                if i < self.n_u {
+                    self.accepted.ext[i] - r[i]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        if self.norm_free(&rhs) == 0.0 {
+            self.accepted.a.iter_mut().for_each(|a| *a = 0.0);
+            self.needs_initial_acceleration = false;
+            return Ok(());
+        }
+        self.assemble(
+            &u,
+            &p,
+            &Mode {
+                u_n: &un,
+                af: 0.0,
+                a_alpha: None,
+                c_mass: 1.0,
+                mass_only: true,
+            },
+            true,
+        );
+        self.factor_and_solve(&mut rhs)?;
+        self.accepted.a.copy_from_slice(&rhs[..self.n_u]);
+        self.needs_initial_acceleration = false;
+        debug!("solid: consistent initial acceleration computed");
+        Ok(())
+    }
+
+    /// Newton solve of one step from the accepted state with external load `ext_new`
+    /// (nondimensional), result in `self.trial`.
+    fn newton_step(&mut self, dt: f64, ext_new: Vec<f64>) -> Result<(), SolidError> {
+        self.stats = StepStats::default();
+        if self.integrator.is_some() && self.needs_initial_acceleration {
+            self.initial_acceleration()?;
+        }
+        let (am, af, beta, gamma) = self.integrator.unwrap_or((0.0, 0.0, 0.25, 0.5));
+        let dynamic = self.integrator.is_some();
+        let acc_n = &self.accepted;
+        let ext_alpha: Vec<f64> = ext_new
+            .iter()
+            .zip(&acc_n.ext)
+            .map(|(f1, f0)| (1.0 - af) * f1 + af * f0)
+            .collect();
+        let (mut u, mut p) = if self.trial_is_guess {
+            (self.trial.u.clone(), self.trial.p.clone())
+        } else if dynamic {
+            let u: Vec<f64> = (0..self.n_u)
+                .map(|i| acc_n.u[i] + dt * acc_n.v[i])
+                .collect();
+            (u, acc_n.p.clone())
+        } else {
+            (acc_n.u.clone(), acc_n.p.clone())
+        };
+        let u_n = acc_n.u.clone();
+        let v_n = acc_n.v.clone();
+        let a_n = acc_n.a.clone();
+        let c_newmark = 1.0 / (beta * dt * dt);
+        let accel = |u: &[f64]| -> Vec<f64> {
+            (0..u.len())
+                .map(|i| c_newmark * (u[i] - u_n[i] - dt * v_n[i]) - (0.5 / beta - 1.0) * a_n[i])
+                .collect()
+        };
+        let c_mass = if dynamic { (1.0 - am) * c_newmark } else { 0.0 };
+        let ext_norm = ext_alpha.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let settings = self.config.newton;
+
+        let eval = |this: &mut Self, u: &[f64], p: &[f64]| -> (Vec<f64>, f64) {
+            let t0 = Instant::now();
+            let a_alpha: Option<Vec<f64>> = if dynamic {
+                let a1 = accel(u);
+                Some(
+                    a1.iter()
+                        .zip(&a_n)
+                        .map(|(x, y)| (1.0 - am) * x + am * y)
+                        .collect(),
+                )
+            } else {
+                None
+            };
+            let (mut r, min_j) = this.assemble(
+                u,
+                p,
+                &Mode {
+                    u_n: &u_n,
+                    af,
+                    a_alpha: a_alpha.as_deref(),
+                    c_mass,
+                    mass_only: false,
+                },
+                true,
+            );
+            for i in 0..this.n_u {
+                r[i] -= ext_alpha[i];
+            }
+            this.stats.assembly_seconds += t0.elapsed().as_secs_f64();
+            (r, min_j)
+        };
+
+        let (mut r, min_j) = eval(self, &u, &p);
+        if min_j <= 0.0 {
+            return Err(SolidError::Inverted(
+                "the initial guess has an inverted element; reduce dt or the load".into(),
+            ));
+        }
+        let mut rn = self.norm_free(&r);
+        let reference = rn.max(ext_norm).max(1e-300);
+        let tol = (settings.rel_tol * reference).max(settings.abs_tol);
+        self.stats.residuals.push(rn);
+        debug!(
+            iteration = 0,
+            residual = rn,
+            tolerance = tol,
+            "solid Newton"
+        );
+        let mut converged = rn <= tol;
+        let mut it = 0;
+        while !converged {
+            if it >= settings.max_iterations {
+                return Err(SolidError::NotConverged {
+                    iterations: it,
+                    residual: rn,
+                    message: format!(
+                        "tolerance {tol:.3e}; reduce the time step or load increment, or raise \
+                         newton.max_iterations"
+                    ),
+                });
+            }
+            if !rn.is_finite() {
+                return Err(SolidError::NonFinite("residual".into()));
+            }
+            let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
+            self.factor_and_solve(&mut delta)?;
+            it += 1;
+            // Backtracking line search on |r|.
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            let mut fallback = None;
+            for _ in 0..=settings.max_line_search {
+                let ut: Vec<f64> = (0..self.n_u).map(|i| u[i] + alpha * delta[i]).collect();
+                let pt: Vec<f64> = (0..p.len())
+                    .map(|i| p[i] + alpha * delta[self.n_u + i])
+                    .collect();
+                let (rt, mj) = eval(self, &ut, &pt);
+                let rtn = self.norm_free(&rt);
+                if mj > 0.0 && rtn.is_finite() {
+                    if rtn <= (1.0 - 1e-4 * alpha) * rn {
+                        accepted = Some((ut, pt, rt, rtn, alpha));
+                        break;
+                    }
+                    fallback = Some((ut, pt, rt, rtn, alpha));
+                }
+                alpha *= 0.5;
+            }
+            // No sufficient decrease: take the smallest admissible step (Newton may
+            // still recover; the iteration limit bounds the cost).
+            let accepted = accepted.or(fallback);
+            let Some((ut, pt, rt, rtn, alpha)) = accepted else {
+                return Err(SolidError::Inverted(format!(
+                    "line search found no admissible step at Newton iteration {it} (|r| = {rn:.3e}); \
+                     reduce the time step or load increment"
+                )));
+            };
+            u = ut;
+            p = pt;
+            r = rt;
+            let du = delta.iter().map(|v| v * v).sum::<f64>().sqrt() * alpha;
+            rn = rtn;
+            self.stats.residuals.push(rn);
+            self.stats.step_lengths.push(alpha);
+            debug!(
+                iteration = it,
+                residual = rn,
+                increment = du,
+                step_length = alpha,
+                "solid Newton"
+            );
+            converged = rn <= tol
+                || (du <= 1e-14 * (1.0 + u.iter().map(|v| v * v).sum::<f64>().sqrt())
+                    && alpha == 1.0);
+        }
+        self.stats.iterations = it;
+        // Kinematics.
+        let (v, a) = if dynamic {
+            let a1 = accel(&u);
+            let v1: Vec<f64> = (0..self.n_u)
+                .map(|i| v_n[i] + dt * ((1.0 - gamma) * a_n[i] + gamma * a1[i]))
+                .collect();
+            (v1, a1)
+        } else {
+            let v1: Vec<f64> = (0..self.n_u).map(|i| (u[i] - u_n[i]) / dt).collect();
+            (v1, vec![0.0; self.n_u])
+        };
+        if u.iter().chain(&v).chain(&p).any(|x| !x.is_finite()) {
+            return Err(SolidError::NonFinite("solid state after Newton".into()));
+        }
+        debug!(iterations = it, residual = rn, "solid step converged");
+        self.trial = State {
+            time: self.accepted.time + dt,
+            u,
+            v,
+            a,
+            p,
+            ext: ext_new,
+        };
+        self.trial_is_guess = true;
+        Ok(())
+    }
+
+    /// Equilibrium under the dead loads times `load_factor` and the given interface
+    /// forces (N/m), ignoring inertia; the result is accepted. For supported bodies.
+    pub fn solve_static(&mut self, interface_forces: &[[f64; 2]]) -> Result<(), SolidError> {
+        let saved = self.integrator.take();
+        let ext = self.external_load(interface_forces);
+        let res = ext.and_then(|ext| self.newton_step(1.0, ext));
+        self.integrator = saved;
+        res?;
+        self.trial.v.iter_mut().for_each(|v| *v = 0.0);
+        self.accept_step();
+        self.accepted.time -= 1.0;
+        self.needs_initial_acceleration = self.integrator.is_some();
+        Ok(())
+    }
+
+    fn external_load(&self, interface_forces: &[[f64; 2]]) -> Result<Vec<f64>, SolidError> {
+        if interface_forces.len() != self.interface_nodes.len() {
+            return Err(cfg(format!(
+                "interface_forces: expected {} entries (one per interface node), got {}",
+                self.interface_nodes.len(),
+                interface_forces.len()
+            )));
+        }
+        let scale = 1.0 / (self.stress_scale * self.length_scale);
+        let mut ext: Vec<f64> = self
+            .dead_load
+            .iter()
+            .map(|v| v * self.load_factor)
+            .collect();
+        for (k, f) in self.interface_nodes.iter().zip(interface_forces) {
+            if !(f[0].is_finite() && f[1].is_finite()) {
+                return Err(SolidError::NonFinite(format!(
+                    "interface force at solid node {k}"
+                )));
+            }
+            ext[2 * k] += f[0] * scale;
+            ext[2 * k + 1] += f[1] * scale;
+        }
+        Ok(ext)
+    }
+
+    fn node_vec(&self, x: &[f64], scale: f64) -> Vec<[f64; 2]> {
+        x.chunks_exact(2)
+            .map(|c| [c[0] * scale, c[1] * scale])
+            .collect()
+    }
+
+    /// Integrate `f(x_current, v, J)` over the reference mesh of the current (trial) state,
+    /// returning `Σ f · jxw` (SI lengths).
+    fn integrate_current<T: Default + std::ops::AddAssign>(
+        &self,
+        mut f: impl FnMut([f64; 2], [f64; 2], f64, f64) -> T,
+    ) -> T {
+        let l = self.length_scale;
+        let st = &self.trial;
+        let mut acc = T::default();
+        for (e, c) in self.mesh.elements.iter().enumerate() {
+            for q in 0..self.n_q {
+                let dn = &self.el_dn[e * self.n_q + q];
+                let w = self.el_jxw[e * self.n_q + q] * l * l;
+                let nq = self.q_n[q];
+                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
+                let mut x = [0.0; 2];
+                let mut v = [0.0; 2];
+                for a in 0..6 {
+                    let k = c[a];
+                    for i in 0..2 {
+                        let ui = st.u[2 * k + i];
+                        x[i] += nq[a] * (self.mesh.nodes[k][i] + l * ui);
+                        v[i] += nq[a] * l * st.v[2 * k + i];
+                        for jj in 0..2 {
+                            fm[i][jj] += ui * dn[a][jj];
+                        }
+                    }
+                }
+                acc += f(x, v, det(&fm), w);
+            }
+        }
+        acc
+    }
+
+    /// Strain energy (J/m per unit depth) of the current state
+    /// (the law's `W`; the pressure term vanishes on `J = 1`).
+    pub fn strain_energy(&self) -> f64 {
+        let st = &self.trial;
+        let mut total = 0.0;
+        for (e, c) in self.mesh.elements.iter().enumerate() {
+            for q in 0..self.n_q {
+                let dn = &self.el_dn[e * self.n_q + q];
+                let w = self.el_jxw[e * self.n_q + q] * self.length_scale.powi(2);
+                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
+                for a in 0..6 {
+                    for i in 0..2 {
+                        for jj in 0..2 {
+                            fm[i][jj] += st.u[2 * c[a] + i] * dn[a][jj];
+                        }
+                    }
+                }
+                let mut wd = self.material.energy_density(&fm);
+                if let Volumetric::Penalty { bulk_modulus } = self.material.volumetric() {
+                    wd += 0.5 * bulk_modulus * (det(&fm) - 1.0).powi(2);
+                }
+                total += w * wd;
+            }
+        }
+        total
+    }
+
+    /// Kinetic energy `½ ∫ ρ |v|² dX` (J/m per unit depth) of the current state.
+    pub fn kinetic_energy(&self) -> f64 {
+        let rho = self.config.density;
+        self.integrate_current(|_, v, _, w| 0.5 * rho * (v[0] * v[0] + v[1] * v[1]) * w)
+    }
+
+    /// In-plane Cauchy stress `σ = J⁻¹ (P − p cof F) Fᵀ` (Pa) at every quadrature
+    /// point of every element (element-major), current state.
+    pub fn cauchy_stress(&self) -> Vec<Mat2> {
+        let st = &self.trial;
+        let mut out = Vec::with_capacity(self.mesh.n_elements() * self.n_q);
+        for (e, c) in self.mesh.elements.iter().enumerate() {
+            for q in 0..self.n_q {
+                let dn = &self.el_dn[e * self.n_q + q];
+                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
+                for a in 0..6 {
+                    for i in 0..2 {
+                        for jj in 0..2 {
+                            fm[i][jj] += st.u[2 * c[a] + i] * dn[a][jj];
+                        }
+                    }
+                }
+                let (mut pk, _) = self.material.stress_and_tangent(&fm);
+                if self.mixed {
+                    let lq = self.q_l[q];
+                    let pq: f64 =
+                        (0..3).map(|i| lq[i] * st.p[c[i]]).sum::<f64>() * self.stress_scale;
+                    let cof = cofactor(&fm);
+                    for i in 0..2 {
+                        for jj in 0..2 {
+                            pk[i][jj] -= pq * cof[i][jj];
+                        }
+                    }
+                }
+                let j = det(&fm);
+                let mut s = [[0.0; 2]; 2];
+                for i in 0..2 {
+                    for k in 0..2 {
+                        s[i][k] = (pk[i][0] * fm[k][0] + pk[i][1] * fm[k][1]) / j;
+                    }
+                }
+                out.push(s);
+            }
+        }
+        out
+    }
+}
+
+impl SolidParticipant for HyperelasticSolid {
+    fn model_name(&self) -> String {
+        self.material.name().to_string()
+    }
+    fn interface_nodes(&self) -> &[usize] {
+        &self.interface_nodes
+    }
+    fn reference_interface_coords(&self) -> Vec<[f64; 2]> {
+        self.interface_nodes
+            .iter()
+            .map(|&k| self.mesh.nodes[k])
+            .collect()
+    }
+    fn save_state(&mut self) {
+        self.saved = self.accepted.clone();
+    }
+    fn restore_state(&mut self) {
+        self.accepted = self.saved.clone();
+    }
+    fn solve_step(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(cfg(format!(
+                "dt: the time step must be positive and finite (s), got {dt}"
+            )));
+        }
+        let ext = self.external_load(interface_forces)?;
+        if let Err(e) = self.newton_step(dt, ext) {
+            self.trial_is_guess = false;
+            return Err(e);
+        }
+        let l = self.length_scale;
+        Ok(InterfaceMotion {
+            displacement: self
+                .interface_nodes
+                .iter()
+                .map(|&k| [l * self.trial.u[2 * k], l * self.trial.u[2 * k + 1]])
+                .collect(),
+            velocity: self
+                .interface_nodes
+                .iter()
+                .map(|&k| [l * self.trial.v[2 * k], l * self.trial.v[2 * k + 1]])
+                .collect(),
+        })
+    }
+    fn accept_step(&mut self) {
+        self.accepted = self.trial.clone();
+        self.trial_is_guess = false;
+    }
+    fn time(&self) -> f64 {
+        self.accepted.time
+    }
+    fn displacement(&self) -> Vec<[f64; 2]> {
+        self.node_vec(&self.trial.u, self.length_scale)
+    }
+    fn velocity(&self) -> Vec<[f64; 2]> {
+        self.node_vec(&self.trial.v, self.length_scale)
+    }
+    fn pressure(&self) -> Option<Vec<f64>> {
+        if self.mixed {
+            Some(self.trial.p.iter().map(|p| p * self.stress_scale).collect())
+        } else {
+            None
+        }
+    }
+    fn area(&self) -> f64 {
+        self.integrate_current(|_, _, j, w| j * w)
+    }
+    fn centroid(&self) -> [f64; 2] {
+        let (a, mx, my) = self
+            .integrate_current(|x, _, j, w| Triple(j * w, x[0] * j * w, x[1] * j * w))
+            .into();
+        [mx / a, my / a]
+    }
+    fn mean_velocity(&self) -> [f64; 2] {
+        let (a, vx, vy) = self
+            .integrate_current(|_, v, j, w| Triple(j * w, v[0] * j * w, v[1] * j * w))
+            .into();
+        [vx / a, vy / a]
+    }
+}
+
+#[derive(Default, Clone, Copy)]
+struct Triple(f64, f64, f64);
+impl std::ops::AddAssign for Triple {
+    fn add_assign(&mut self, o: Self) {
+        self.0 += o.0;
+        self.1 += o.1;
+        self.2 += o.2;
+    }
+}
+impl From<Triple> for (f64, f64, f64) {
+    fn from(t: Triple) -> Self {
+        (t.0, t.1, t.2)
+    }
+}

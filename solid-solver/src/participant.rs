@@ -1,0 +1,95 @@
+//! The one interface every particle model offers the coupler adapters (contracts.md).
+
+use serde::{Deserialize, Serialize};
+
+/// Why a solid step failed. Messages name the field and the fix.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolidError {
+    /// Bad configuration or input (message names the field).
+    Config(String),
+    /// Newton did not converge (step, last residual).
+    NotConverged {
+        iterations: usize,
+        residual: f64,
+        message: String,
+    },
+    /// An element inverted (det F ≤ 0) and the line search could not avoid it.
+    Inverted(String),
+    /// The linear solver failed.
+    LinearSolve(String),
+    /// NaN or infinity appeared.
+    NonFinite(String),
+}
+
+impl std::fmt::Display for SolidError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolidError::Config(s) => write!(f, "solid configuration: {s}"),
+            SolidError::NotConverged {
+                iterations,
+                residual,
+                message,
+            } => write!(
+                f,
+                "solid Newton did not converge in {iterations} iterations (|r| = {residual:.3e}): {message}"
+            ),
+            SolidError::Inverted(s) => write!(f, "solid element inverted: {s}"),
+            SolidError::LinearSolve(s) => write!(f, "solid linear solve failed: {s}"),
+            SolidError::NonFinite(s) => write!(f, "solid produced a non-finite value: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for SolidError {}
+
+/// Interface kinematics returned by a solid step, in interface order.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InterfaceMotion {
+    /// Displacement from the reference configuration (m).
+    pub displacement: Vec<[f64; 2]>,
+    /// Velocity ∂w/∂t (m/s).
+    pub velocity: Vec<[f64; 2]>,
+}
+
+/// A particle model behind the coupler (neo-Hookean, SVK, linear, rigid).
+///
+/// Lifecycle of one time window: `save_state()`, then per coupling iteration
+/// `restore_state()` + `solve_step(dt, forces)`, then `accept_step()` once
+/// converged. `solve_step` always integrates from the last accepted state, so
+/// repeated calls in a window are independent of each other (the previous
+/// iterate is only used as Newton's initial guess).
+pub trait SolidParticipant: Send {
+    /// Model name for logs.
+    fn model_name(&self) -> String;
+    /// Solid mesh node indices of the interface, in interface order.
+    fn interface_nodes(&self) -> &[usize];
+    /// Reference coordinates (m) of the interface nodes, in interface order.
+    fn reference_interface_coords(&self) -> Vec<[f64; 2]>;
+    /// Snapshot the accepted state (window start).
+    fn save_state(&mut self);
+    /// Return to the snapshot (before a coupling iteration).
+    fn restore_state(&mut self);
+    /// Advance from the accepted state by `dt` (s) under the interface nodal forces
+    /// (N/m per interface node, exerted on the particle, interface order).
+    fn solve_step(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError>;
+    /// Make the last `solve_step` result the accepted state.
+    fn accept_step(&mut self);
+    /// Time (s) of the accepted state.
+    fn time(&self) -> f64;
+    /// Displacement (m) of every mesh node, current (last solved) state.
+    fn displacement(&self) -> Vec<[f64; 2]>;
+    /// Velocity (m/s) of every mesh node, current state.
+    fn velocity(&self) -> Vec<[f64; 2]>;
+    /// Pressure (Pa) per mesh vertex for mixed models, `None` otherwise.
+    fn pressure(&self) -> Option<Vec<f64>>;
+    /// Current area (m² per unit depth).
+    fn area(&self) -> f64;
+    /// Current centroid (m).
+    fn centroid(&self) -> [f64; 2];
+    /// Area-averaged velocity (m/s), seed eq. (13): `∫ ∂w/∂t dΩ / ∫ dΩ`.
+    fn mean_velocity(&self) -> [f64; 2];
+}

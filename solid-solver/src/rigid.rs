@@ -1,0 +1,312 @@
+//! Rigid-body participant: 3 DOF (centroid displacement x, y and rotation θ) with
+//! the same interface as the deformable solids.
+//!
+//! Mass `M = ρ ∫ dX` (kg/m), centroid `X_c`, polar moment `I = ρ ∫ |X − X_c|² dX`
+//! (kg·m) are integrated over the reference P2 mesh. Interface nodal forces
+//! `f_k` (N/m) give the resultant `F = Σ f_k + M g` and the torque about the
+//! current centroid `T(θ) = Σ (R(θ) d_k) × f_k = cos θ Σ d_k × f_k − sin θ Σ d_k · f_k`
+//! with `d_k = X_k − X_c`. Translation and rotation are integrated with the same
+//! generalised-α / Newmark scheme as [`crate::hyperelastic`]; the torque is
+//! evaluated at `θ_{n+1}` (a scalar Newton solve), so a converged coupling step
+//! is fully implicit.
+
+use crate::config::{SolidConfig, TimeIntegration};
+use crate::participant::{InterfaceMotion, SolidError, SolidParticipant};
+use fem_kernel::element::P2Element;
+use fem_kernel::mesh::TriMesh;
+use tracing::debug;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct RigidState {
+    time: f64,
+    /// `[x, y, θ]`: centroid displacement (m) and rotation (rad).
+    q: [f64; 3],
+    v: [f64; 3],
+    a: [f64; 3],
+    /// Generalised force `[F_x, F_y, T]` (N/m, N) at this state.
+    force: [f64; 3],
+}
+
+/// A rigid particle (3 DOF).
+pub struct RigidBody {
+    mesh: TriMesh,
+    interface_nodes: Vec<usize>,
+    mass: f64,
+    inertia: f64,
+    area: f64,
+    centroid_ref: [f64; 2],
+    gravity: [f64; 2],
+    coeffs: (f64, f64, f64, f64),
+    accepted: RigidState,
+    trial: RigidState,
+    saved: RigidState,
+    started: bool,
+}
+
+impl RigidBody {
+    /// From the reference mesh (m), interface nodes (interface order) and a config
+    /// (density, time integration, gravity are used; supports must be empty).
+    pub fn new(
+        mesh: TriMesh,
+        interface_nodes: Vec<usize>,
+        config: &SolidConfig,
+    ) -> Result<Self, SolidError> {
+        mesh.validate()
+            .map_err(|e| SolidError::Config(format!("mesh: {e}")))?;
+        if config.time_integration == TimeIntegration::QuasiStatic {
+            return Err(SolidError::Config(
+                "time_integration: a free rigid body without inertia is singular (its motion is \
+                 undetermined by force balance); choose NewmarkAverageAcceleration or \
+                 GeneralizedAlpha with a positive density"
+                    .into(),
+            ));
+        }
+        if !config.supports.is_empty() {
+            return Err(SolidError::Config(
+                "supports: the rigid-body model is free-floating; remove the supports".into(),
+            ));
+        }
+        if !(config.density.is_finite() && config.density > 0.0) {
+            return Err(SolidError::Config(format!(
+                "density: the rigid body needs a positive density (kg/m³), got {}",
+                config.density
+            )));
+        }
+        for &k in &interface_nodes {
+            if k >= mesh.n_nodes() {
+                return Err(SolidError::Config(format!(
+                    "interface_nodes: node {k} out of range ({} nodes)",
+                    mesh.n_nodes()
+                )));
+            }
+        }
+        let coeffs = config
+            .time_integration
+            .coefficients()
+            .map_err(SolidError::Config)?
+            .unwrap_or((0.0, 0.0, 0.25, 0.5));
+        let mut el = P2Element::new(4);
+        let (mut a, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for e in 0..mesh.n_elements() {
+            el.reinit(&mesh.element_coords(e));
+            for q in 0..el.n_q() {
+                a += el.jxw[q];
+                sx += el.jxw[q] * el.x[q][0];
+                sy += el.jxw[q] * el.x[q][1];
+            }
+        }
+        if !(a > 0.0) {
+            return Err(SolidError::Config("mesh: zero or negative area".into()));
+        }
+        let c = [sx / a, sy / a];
+        let mut j = 0.0;
+        for e in 0..mesh.n_elements() {
+            el.reinit(&mesh.element_coords(e));
+            for q in 0..el.n_q() {
+                let (dx, dy) = (el.x[q][0] - c[0], el.x[q][1] - c[1]);
+                j += el.jxw[q] * (dx * dx + dy * dy);
+            }
+        }
+        Ok(RigidBody {
+            mesh,
+            interface_nodes,
+            mass: config.density * a,
+            inertia: config.density * j,
+            area: a,
+            centroid_ref: c,
+            gravity: config.gravity,
+            coeffs,
+            accepted: RigidState::default(),
+            trial: RigidState::default(),
+            saved: RigidState::default(),
+            started: false,
+        })
+    }
+
+    /// Mass per unit depth (kg/m).
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Polar moment of inertia about the centroid per unit depth (kg·m).
+    pub fn moment_of_inertia(&self) -> f64 {
+        self.inertia
+    }
+
+    /// Rotation angle θ (rad, counter-clockwise) of the current state.
+    pub fn angle(&self) -> f64 {
+        self.trial.q[2]
+    }
+
+    fn place(&self, st: &RigidState, x_ref: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        let (s, c) = st.q[2].sin_cos();
+        let d = [
+            x_ref[0] - self.centroid_ref[0],
+            x_ref[1] - self.centroid_ref[1],
+        ];
+        let rd = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+        let x = [
+            self.centroid_ref[0] + st.q[0] + rd[0],
+            self.centroid_ref[1] + st.q[1] + rd[1],
+        ];
+        let v = [st.v[0] - st.v[2] * rd[1], st.v[1] + st.v[2] * rd[0]];
+        ([x[0] - x_ref[0], x[1] - x_ref[1]], v)
+    }
+}
+
+impl SolidParticipant for RigidBody {
+    fn model_name(&self) -> String {
+        "rigid body".into()
+    }
+    fn interface_nodes(&self) -> &[usize] {
+        &self.interface_nodes
+    }
+    fn reference_interface_coords(&self) -> Vec<[f64; 2]> {
+        self.interface_nodes
+            .iter()
+            .map(|&k| self.mesh.nodes[k])
+            .collect()
+    }
+    fn save_state(&mut self) {
+        self.saved = self.accepted;
+    }
+    fn restore_state(&mut self) {
+        self.accepted = self.saved;
+    }
+    fn solve_step(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SolidError::Config(format!(
+                "dt: the time step must be positive and finite (s), got {dt}"
+            )));
+        }
+        if interface_forces.len() != self.interface_nodes.len() {
+            return Err(SolidError::Config(format!(
+                "interface_forces: expected {} entries, got {}",
+                self.interface_nodes.len(),
+                interface_forces.len()
+            )));
+        }
+        let (mut fx, mut fy, mut cross, mut dot) = (
+            self.mass * self.gravity[0],
+            self.mass * self.gravity[1],
+            0.0,
+            0.0,
+        );
+        for (&k, f) in self.interface_nodes.iter().zip(interface_forces) {
+            if !(f[0].is_finite() && f[1].is_finite()) {
+                return Err(SolidError::NonFinite(format!(
+                    "interface force at node {k}"
+                )));
+            }
+            let x = self.mesh.nodes[k];
+            let d = [x[0] - self.centroid_ref[0], x[1] - self.centroid_ref[1]];
+            fx += f[0];
+            fy += f[1];
+            cross += d[0] * f[1] - d[1] * f[0];
+            dot += d[0] * f[0] + d[1] * f[1];
+        }
+        let (am, af, beta, gamma) = self.coeffs;
+        if !self.started {
+            // consistent initial acceleration from gravity only (interface forces at t0 unknown)
+            self.accepted.a = [self.gravity[0], self.gravity[1], 0.0];
+            self.accepted.force = [
+                self.mass * self.gravity[0],
+                self.mass * self.gravity[1],
+                0.0,
+            ];
+            self.started = true;
+        }
+        let n = self.accepted;
+        let mut st = n;
+        st.time = n.time + dt;
+        // translation: linear
+        for i in 0..2 {
+            let f1 = if i == 0 { fx } else { fy };
+            let a1 = (((1.0 - af) * f1 + af * n.force[i]) / self.mass - am * n.a[i]) / (1.0 - am);
+            st.a[i] = a1;
+            st.q[i] = n.q[i] + dt * n.v[i] + dt * dt * ((0.5 - beta) * n.a[i] + beta * a1);
+            st.v[i] = n.v[i] + dt * ((1.0 - gamma) * n.a[i] + gamma * a1);
+            st.force[i] = f1;
+        }
+        // rotation: torque depends on θ_{n+1}
+        let torque = |th: f64| th.cos() * cross - th.sin() * dot;
+        let dtorque = |th: f64| -th.sin() * cross - th.cos() * dot;
+        let alpha = |th: f64| {
+            (((1.0 - af) * torque(th) + af * n.force[2]) / self.inertia - am * n.a[2]) / (1.0 - am)
+        };
+        let base = n.q[2] + dt * n.v[2] + dt * dt * (0.5 - beta) * n.a[2];
+        let mut th = base + dt * dt * beta * n.a[2];
+        let mut converged = false;
+        for it in 0..60 {
+            let g = th - base - dt * dt * beta * alpha(th);
+            let dg = 1.0 - dt * dt * beta * (1.0 - af) * dtorque(th) / ((1.0 - am) * self.inertia);
+            if g.abs() <= 1e-14 * (1.0 + th.abs()) {
+                converged = true;
+                debug!(iterations = it, theta = th, "rigid body rotation solved");
+                break;
+            }
+            let step = if dg.abs() > 1e-12 { g / dg } else { g };
+            th -= step.clamp(-0.5, 0.5);
+        }
+        if !converged || !th.is_finite() {
+            return Err(SolidError::NotConverged {
+                iterations: 60,
+                residual: f64::NAN,
+                message: "rigid-body rotation equation; reduce dt".into(),
+            });
+        }
+        st.q[2] = th;
+        st.a[2] = alpha(th);
+        st.v[2] = n.v[2] + dt * ((1.0 - gamma) * n.a[2] + gamma * st.a[2]);
+        st.force[2] = torque(th);
+        self.trial = st;
+        let (displacement, velocity) = self
+            .interface_nodes
+            .iter()
+            .map(|&k| self.place(&st, self.mesh.nodes[k]))
+            .unzip();
+        Ok(InterfaceMotion {
+            displacement,
+            velocity,
+        })
+    }
+    fn accept_step(&mut self) {
+        self.accepted = self.trial;
+    }
+    fn time(&self) -> f64 {
+        self.accepted.time
+    }
+    fn displacement(&self) -> Vec<[f64; 2]> {
+        self.mesh
+            .nodes
+            .iter()
+            .map(|&x| self.place(&self.trial, x).0)
+            .collect()
+    }
+    fn velocity(&self) -> Vec<[f64; 2]> {
+        self.mesh
+            .nodes
+            .iter()
+            .map(|&x| self.place(&self.trial, x).1)
+            .collect()
+    }
+    fn pressure(&self) -> Option<Vec<f64>> {
+        None
+    }
+    fn area(&self) -> f64 {
+        self.area
+    }
+    fn centroid(&self) -> [f64; 2] {
+        [
+            self.centroid_ref[0] + self.trial.q[0],
+            self.centroid_ref[1] + self.trial.q[1],
+        ]
+    }
+    fn mean_velocity(&self) -> [f64; 2] {
+        [self.trial.v[0], self.trial.v[1]]
+    }
+}
