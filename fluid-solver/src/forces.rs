@@ -5,7 +5,9 @@
 //!   unconstrained operator (includes pressure, viscous and inertial parts);
 //! * electric: the Maxwell stress σ_E = ε(EE − ½|E|²I) contracted with the normal
 //!   pointing out of the particle, integrated against the P2 edge traces,
-//!   `F_k = ∫_Γ σ_E·n_p N_k ds`.
+//!   `F_k = ∫_Γ σ_E·n_p N_k ds`. Γ is insulating, so only the tangential part of
+//!   E_h = −∇φ_h enters: σ_E·n_p = −½ε|E_t|² n_p (the weakly imposed E·n = 0 is
+//!   enforced exactly in the traction).
 
 use serde::{Deserialize, Serialize};
 
@@ -114,8 +116,13 @@ pub(crate) fn maxwell_nodal_forces(
             }
             // normal out of the particle = minus the fluid's outward normal
             let n = [-samp.normal[q][0], -samp.normal[q][1]];
+            // Γ is insulating (seed eq. 4): E·n = 0 holds only weakly for φ_h, so the
+            // discrete normal component (pure discretisation error) is removed and
+            // σ_E·n = −½ε|E_t|² n.
+            let en_h = e[0] * n[0] + e[1] * n[1];
+            let e = [e[0] - en_h * n[0], e[1] - en_h * n[1]];
             let e2 = e[0] * e[0] + e[1] * e[1];
-            let en = e[0] * n[0] + e[1] * n[1];
+            let en = 0.0;
             let t = [
                 permittivity * (en * e[0] - 0.5 * e2 * n[0]),
                 permittivity * (en * e[1] - 0.5 * e2 * n[1]),

@@ -1030,6 +1030,28 @@ impl FluidSolver {
         })
     }
 
+    /// Maxwell-stress nodal forces on the interface (N/m per node, interface order),
+    /// solving the potential first if needed; zeros when `dep` is off.
+    pub fn electric_interface_forces(&mut self) -> Result<Vec<[f64; 2]>, FluidError> {
+        self.solve_potential()?;
+        let n_if = self.interface_nodes.len();
+        let f = match (&self.potential, self.effects.dep, self.interface_part) {
+            (Some(p), true, Some(part)) => maxwell_nodal_forces(
+                &self.mesh,
+                &self.coords,
+                &p.phi,
+                part,
+                &self.interface_slot,
+                n_if,
+                self.params.permittivity,
+                self.params.length_scale,
+            ),
+            _ => vec![[0.0; 2]; n_if],
+        };
+        check_finite("electric interface force", &f)?;
+        Ok(f)
+    }
+
     /// Push the BDF history with the current solution (call once per accepted window).
     pub fn accept_step(&mut self) {
         let n = self.dofs.n_nodes;
