@@ -18,8 +18,18 @@ fn insulating_cylinder_surface_field_and_zero_net_maxwell_force() {
     let h = 25.0 * a;
     // off-centre so that no mesh symmetry cancels the resultant by construction
     let c = [0.37 * a, -0.23 * a];
-    let body = common::Circle { centre: c, radius: a };
-    let patches = common::o_grid(&body, [-h, h, -h, h], 32, 40, 5.0, ["wall_bottom", "outlet", "wall_top", "inlet"]);
+    let body = common::Circle {
+        centre: c,
+        radius: a,
+    };
+    let patches = common::o_grid(
+        &body,
+        [-h, h, -h, h],
+        32,
+        40,
+        5.0,
+        ["wall_bottom", "outlet", "wall_top", "inlet"],
+    );
     let mesh = common::merge(&patches, 1e-9 * a);
     let iface = common::interface_nodes_ccw(&mesh, c);
     let e_applied = 1e4;
@@ -29,7 +39,11 @@ fn insulating_cylinder_surface_field_and_zero_net_maxwell_force() {
         mesh.clone(),
         iface.clone(),
         params.clone(),
-        FluidEffects { electric: true, dep: true, ..Default::default() },
+        FluidEffects {
+            electric: true,
+            dep: true,
+            ..Default::default()
+        },
         FlowBoundaryConditions::seed_channel(),
         Some(ElectricBoundaryConditions::inlet_outlet(phi0)),
         Default::default(),
@@ -50,11 +64,18 @@ fn insulating_cylinder_surface_field_and_zero_net_maxwell_force() {
         let mag = v[0].hypot(v[1]);
         max_err = max_err.max((mag - 2.0 * e0 * sin.abs()).abs());
     }
-    println!("max | |E_t| - 2E0|sinθ| | / (2E0) = {:.3e}", max_err / (2.0 * e0));
+    println!(
+        "max | |E_t| - 2E0|sinθ| | / (2E0) = {:.3e}",
+        max_err / (2.0 * e0)
+    );
     assert!(max_err / (2.0 * e0) < 5e-3);
     let f = s.electric_interface_forces().unwrap();
     let net = f.iter().fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[1]]);
-    let torque: f64 = iface.iter().zip(&f).map(|(&k, v)| (mesh.nodes[k][0] - c[0]) * v[1] - (mesh.nodes[k][1] - c[1]) * v[0]).sum();
+    let torque: f64 = iface
+        .iter()
+        .zip(&f)
+        .map(|(&k, v)| (mesh.nodes[k][0] - c[0]) * v[1] - (mesh.nodes[k][1] - c[1]) * v[0])
+        .sum();
     let scale = params.permittivity * e0 * e0 * a;
     // the Maxwell traction is O(εE0²) pointwise: its resultant must cancel to 1e-3
     let gross: f64 = f.iter().map(|v| v[0].hypot(v[1])).sum();
