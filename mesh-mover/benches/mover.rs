@@ -9,7 +9,8 @@
 //! reused) and solve once with iterative refinement.
 //!
 //! Mesh: the seed's channel (100 µm × 50 µm) around the 12 µm × 2 µm capsule at
-//! 90°, kernel mesher defaults. Prints the median of N repetitions.
+//! 90°, kernel mesher at resolution 4 and 8 (`MeshSizing::from_resolution`).
+//! Prints the median of 7 repetitions.
 //!
 //! Run: `cargo bench -p mesh-mover --bench mover`.
 
@@ -19,7 +20,7 @@ use std::time::Instant;
 use fem_kernel::element::P2Element;
 use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
 use fem_kernel::mesh::TriMesh;
-use fem_kernel::sparse::{CscMatrix, SparsityPattern};
+use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
 use mesh_mover::{MeshMotion, MeshMotionParams};
 
 #[path = "../tests/common/mod.rs"]
@@ -35,7 +36,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// `A = [[μK, 0, Bxᵀ], [0, μK, Byᵀ], [Bx, By, 0]]`, `B = −∫ q ∇·u`.
 struct Stokes {
     pattern: Arc<SparsityPattern>,
-    cliques: Vec<Vec<usize>>,
+    scatter: ScatterMap,
     n: usize,
     nv: usize,
 }
@@ -58,18 +59,17 @@ impl Stokes {
             2 * n + nv,
             cliques.iter().map(|c| c.as_slice()),
         ));
+        let scatter = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
         Stokes {
             pattern,
-            cliques,
+            scatter,
             n,
             nv,
         }
     }
 
     fn assemble(&self, mesh: &TriMesh, coords: &[[f64; 2]], a: &mut CscMatrix) {
-        let scatter = self
-            .pattern
-            .scatter_map(self.cliques.iter().map(|c| c.as_slice()));
+        let scatter = &self.scatter;
         a.set_zero();
         let mut el = P2Element::new(2);
         let mut local = [0.0; 15 * 15];
@@ -96,7 +96,7 @@ impl Stokes {
                     }
                 }
             }
-            a.add_local(&scatter, e, &local);
+            a.add_local(scatter, e, &local);
         }
         // Dirichlet: every boundary velocity node fixed (walls, openings, interface).
         let mut fixed = vec![false; a.n()];
@@ -120,10 +120,16 @@ impl Stokes {
 }
 
 fn main() {
+    for resolution in [4.0, 8.0] {
+        run(resolution);
+    }
+}
+
+fn run(resolution: f64) {
     let reps = 7;
-    let (mesh, iface) = common::seed_capsule_mesh(90.0).expect("seed capsule mesh");
+    let (mesh, iface) = common::seed_capsule_mesh_at(90.0, resolution).expect("seed capsule mesh");
     println!(
-        "mesh: {} elements, {} nodes ({} vertices), {} interface nodes",
+        "\nresolution {resolution}: mesh {} elements, {} nodes ({} vertices), {} interface nodes",
         mesh.elements.len(),
         mesh.nodes.len(),
         mesh.n_vertices,
@@ -140,6 +146,8 @@ fn main() {
     let t_setup = t.elapsed().as_secs_f64();
     let dt = 1e-4;
     let mut t_update = Vec::new();
+    let mut t_ext = Vec::new();
+    let mut t_qual = Vec::new();
     for r in 0..reps {
         // A small rotation + translation, different each repetition.
         let th = 1e-3 * (r + 1) as f64;
@@ -157,6 +165,8 @@ fn main() {
         let t = Instant::now();
         let up = motion.update(&pos, dt).expect("update");
         t_update.push(t.elapsed().as_secs_f64());
+        t_ext.push(up.timings.extension);
+        t_qual.push(up.timings.quality);
         assert!(up.quality.n_inverted == 0);
     }
     let coords = motion.coords().to_vec();
@@ -201,6 +211,11 @@ fn main() {
         "| mesh update (extension + quality + mesh velocity) | {:.2} |",
         1e3 * u
     );
+    println!(
+        "| … of which harmonic extension (2 back-substitutions) | {:.2} |",
+        1e3 * median(t_ext)
+    );
+    println!("| … of which quality watch | {:.2} |", 1e3 * median(t_qual));
     println!("| Stokes assemble ({} dofs) | {:.2} |", a.n(), 1e3 * asm);
     println!("| Stokes signed LDLᵀ factorise | {:.2} |", 1e3 * fac);
     println!("| Stokes solve (+ refinement) | {:.2} |", 1e3 * sol);

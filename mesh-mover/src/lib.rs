@@ -28,7 +28,7 @@ pub use harmonic::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
 pub use history::{MeshVelocityScheme, PositionHistory};
 pub use motion::{
     FluidRemesher, MeshMotion, MeshMotionParams, MeshUpdate, PartNames, QualityPolicy,
-    RemeshReport, RemeshReportSummary,
+    RemeshReport, RemeshReportSummary, UpdateTimings,
 };
 pub use remesh::KernelRemesher;
 pub use transfer::{transfer, NodalTransfer, PointLocator, TransferError};

@@ -161,6 +161,21 @@ pub struct MeshUpdate {
     pub quality: MeshQuality,
     /// `Some` when the mesh was regenerated in this update (new topology).
     pub remeshed: Option<Box<RemeshReport>>,
+    /// Wall-clock seconds per stage of this update.
+    pub timings: UpdateTimings,
+}
+
+/// Wall-clock seconds per stage of one [`MeshMotion::update`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UpdateTimings {
+    /// Harmonic extension (right-hand side + two back-substitutions).
+    pub extension: f64,
+    /// Quality measurement.
+    pub quality: f64,
+    /// Remeshing, transfer and refactorisation (0 when no remesh).
+    pub remesh: f64,
+    /// Whole update, including window, copies and mesh velocity.
+    pub total: f64,
 }
 
 /// Moves the fluid mesh with the particle (see the module docs).
@@ -189,6 +204,7 @@ pub struct MeshMotion {
     step: usize,
     quality: MeshQuality,
     reports: Vec<RemeshReportSummary>,
+    timings: UpdateTimings,
 }
 
 /// The statistics of a [`RemeshReport`] without the mesh (kept for the whole run).
@@ -321,6 +337,7 @@ impl MeshMotion {
             step: 0,
             quality,
             reports: Vec::new(),
+            timings: UpdateTimings::default(),
         })
     }
 
@@ -382,7 +399,9 @@ impl MeshMotion {
                 ]
             })
             .collect();
+        let t_ext = std::time::Instant::now();
         self.extension.extend(&d_iface, &mut self.displacement)?;
+        let seconds_extension = t_ext.elapsed().as_secs_f64();
         // Walls: d_y = 0 exactly; openings: d = 0 exactly.
         for &n in &self.boundary.sliding_nodes {
             self.displacement[n][1] = 0.0;
@@ -401,13 +420,16 @@ impl MeshMotion {
         for (&n, p) in self.interface_nodes.iter().zip(interface_positions) {
             self.coords[n] = *p;
         }
+        let t_q = std::time::Instant::now();
         self.quality = mesh_quality_at(&self.reference, &self.coords);
+        let seconds_quality = t_q.elapsed().as_secs_f64();
         let t_move = t0.elapsed().as_secs_f64();
         let policy = self.params.quality;
         let poor = self.quality.n_inverted > 0
             || self.quality.min_angle_deg < policy.min_angle_deg
             || self.quality.min_relative_det_j < policy.min_relative_det_j;
         let mut remeshed = None;
+        let t_r = std::time::Instant::now();
         if poor {
             if self.remesher.is_some() {
                 remeshed = Some(Box::new(self.remesh(interface_positions, dt)?));
@@ -423,6 +445,7 @@ impl MeshMotion {
                 );
             }
         }
+        let seconds_remesh = t_r.elapsed().as_secs_f64();
         self.history.velocity(
             self.params.scheme,
             &self.coords,
@@ -430,6 +453,12 @@ impl MeshMotion {
             &mut self.mesh_velocity,
         );
         self.last_dt = dt;
+        self.timings = UpdateTimings {
+            extension: seconds_extension,
+            quality: seconds_quality,
+            remesh: seconds_remesh,
+            total: t0.elapsed().as_secs_f64(),
+        };
         tracing::debug!(
             window_offset = self.window_offset,
             min_angle_deg = self.quality.min_angle_deg,
@@ -444,6 +473,7 @@ impl MeshMotion {
             window_offset: self.window_offset,
             quality: self.quality,
             remeshed,
+            timings: self.timings,
         })
     }
 

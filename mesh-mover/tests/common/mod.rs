@@ -32,10 +32,18 @@ pub fn seed_sizing() -> MeshSizing {
 
 /// Fluid mesh and fluid interface nodes (interface order) of the seed scene.
 pub fn seed_capsule_mesh(angle_deg: f64) -> Result<(TriMesh, Vec<usize>), String> {
+    seed_capsule_mesh_at(angle_deg, 4.0)
+}
+
+/// As [`seed_capsule_mesh`] at another resolution (elements per capsule radius).
+pub fn seed_capsule_mesh_at(
+    angle_deg: f64,
+    resolution: f64,
+) -> Result<(TriMesh, Vec<usize>), String> {
     let m = mesh_channel_with_particle(
         &seed_channel(),
         Some(&seed_capsule(angle_deg)),
-        &seed_sizing(),
+        &MeshSizing::from_resolution(resolution, 1e-6),
         false,
     )
     .map_err(|e| e.to_string())?;
