@@ -4,6 +4,8 @@
 //! |---|---|
 //! | [`mesh`] | [`mesh::TriMesh`]: P2 (6-node, isoparametric) triangles, vertex-first numbering, named boundary parts |
 //! | [`meshgen`] | mesh generation: channel ± particle (spade constrained Delaunay, P2 on-curve boundary, interface map, mirror symmetry, remeshing), general loops, structured meshes |
+//! | [`topology`] | edge table (unique edges with their elements), element neighbours, node → elements |
+//! | [`gmsh`] | ASCII Gmsh .msh 4.1 reader (6-node triangles, 3-node lines, physical names → parts) |
 //! | [`quality`] | element quality: min angle, signed area, min det J of the curved P2 map, [`quality::MeshQuality`] |
 //! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
 //! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
@@ -14,6 +16,7 @@
 //! Nothing here knows about fluids, solids or coupling.
 
 pub mod element;
+pub mod gmsh;
 pub mod linsolve;
 pub mod mesh;
 pub mod meshgen;
@@ -21,3 +24,4 @@ pub mod quadrature;
 pub mod quality;
 pub mod scalar;
 pub mod sparse;
+pub mod topology;
