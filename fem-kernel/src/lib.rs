@@ -7,11 +7,13 @@
 //! | [`topology`] | edge table (unique edges with their elements), element neighbours, node → elements |
 //! | [`gmsh`] | ASCII Gmsh .msh 4.1 reader (6-node triangles, 3-node lines, physical names → parts) |
 //! | [`quality`] | element quality: min angle, signed area, min det J of the curved P2 map, [`quality::MeshQuality`] |
+//! | [`norms`] | L2 / H1-seminorm errors of P2 scalar and vector fields, P1 (mean-free) L2 error, observed rates |
 //! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
 //! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
 //! | [`linsolve`] | [`linsolve::SparseSolver`]: Cholesky, signed LDLᵀ (+ iterative refinement), LU over faer, symbolic reuse |
 //! | [`scalar`] | P2 scalar diffusion/mass/load/Neumann assembly refilled in place, Dirichlet data on parts, [`scalar::ScalarProblem`] |
 //! | [`sparse`] | sparsity pattern built once per topology, scatter maps, CSC matrix refilled in place, Dirichlet elimination |
+//! | [`vtk`] | VTU (quadratic triangles, point/cell data) and PVD time-series output, atomic writes |
 //!
 //! Nothing here knows about fluids, solids or coupling.
 
@@ -19,9 +21,11 @@ pub mod element;
 pub mod gmsh;
 pub mod linsolve;
 pub mod mesh;
+pub mod norms;
 pub mod meshgen;
 pub mod quadrature;
 pub mod quality;
 pub mod scalar;
 pub mod sparse;
 pub mod topology;
+pub mod vtk;
