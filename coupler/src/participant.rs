@@ -1,0 +1,108 @@
+//! Participant traits and the time-window protocol.
+//!
+//! Protocol of one coupled time window `[t, t + dt]`, as the coupler drives it:
+//!
+//! 1. `begin_window(t, dt)` on both participants: each saves its state at the window start;
+//! 2. per coupling iteration `k`:
+//!    - for `k > 1`, `restore()` on both: back to the saved window-start state;
+//!    - fluid: `move_mesh` (the mesh-mover hook, every iteration with implicit geometry
+//!      coupling, once per window with lagged geometry), `solve_electric`, `solve_flow`
+//!      with the interface displacement and velocity → interface forces;
+//!    - solid: `solve` with interface forces → interface displacement and velocity;
+//! 3. on convergence `accept_window()` on both (push histories, advance time); on failure the
+//!    coupler calls `restore()` on both and returns an error, so the caller may retry the
+//!    window (e.g. with a smaller dt): `begin_window` will then save the same clean state.
+//!
+//! All vectors are flat interface vectors `[x0, y0, x1, y1, ...]` in the contract interface
+//! order (fluid and solid agree node by node). SI units throughout.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Failure reported by a participant's solver (message names the field and the fix).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParticipantError(pub String);
+
+impl fmt::Display for ParticipantError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ParticipantError {}
+
+impl From<String> for ParticipantError {
+    fn from(s: String) -> Self {
+        ParticipantError(s)
+    }
+}
+
+impl From<&str> for ParticipantError {
+    fn from(s: &str) -> Self {
+        ParticipantError(s.to_string())
+    }
+}
+
+/// Interface motion produced by the solid (and fed to the fluid).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InterfaceMotion {
+    /// Interface displacement from the reference configuration, m, flat `[x0, y0, ...]`.
+    pub displacement: Vec<f64>,
+    /// Interface velocity ∂w/∂t, m/s, flat.
+    pub velocity: Vec<f64>,
+}
+
+/// What the mesh-mover hook reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeshMoveReport {
+    /// True when the fluid mesh was regenerated (fields transferred).
+    pub remeshed: bool,
+}
+
+/// The fluid side (fluid + electric solver, and the mesh mover it owns): interface motion in,
+/// interface forces out.
+pub trait FluidParticipant: Send {
+    /// Flat length of interface vectors (2 × interface nodes).
+    fn interface_len(&self) -> usize;
+    /// Start of a window `[time, time + dt]` (s): save the state to restore between iterations.
+    fn begin_window(&mut self, time: f64, dt: f64) -> Result<(), ParticipantError>;
+    /// Return to the state saved by `begin_window`.
+    fn restore(&mut self) -> Result<(), ParticipantError>;
+    /// Mesh-mover hook, called before the fluid solve: move the fluid mesh so that its
+    /// interface nodes sit at reference + `interface_displacement` (m) at the window end, and
+    /// set the ALE mesh velocity. Default: nothing (fixed mesh).
+    fn move_mesh(&mut self, _dt: f64, _interface_displacement: &[f64]) -> Result<MeshMoveReport, ParticipantError> {
+        Ok(MeshMoveReport::default())
+    }
+    /// Electric potential solve on the current mesh (no-op when no effect needs φ).
+    fn solve_electric(&mut self) -> Result<(), ParticipantError> {
+        Ok(())
+    }
+    /// Fluid solve with the interface motion at the window end (displacement m, velocity m/s);
+    /// returns the nodal forces exerted by the fluid on the particle, N/m, flat.
+    fn solve_flow(&mut self, dt: f64, motion: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError>;
+    /// The window converged: push histories and advance.
+    fn accept_window(&mut self) -> Result<(), ParticipantError>;
+}
+
+/// The solid side (any particle model): interface forces in, interface motion out.
+pub trait SolidParticipant: Send {
+    /// Flat length of interface vectors (2 × interface nodes).
+    fn interface_len(&self) -> usize;
+    /// Reference coordinates of the interface nodes, m, flat.
+    fn reference_interface_coords(&self) -> Vec<f64>;
+    /// `∂v_Γ/∂w_Γ` of the time integrator, 1/s: how the end-of-window interface velocity
+    /// changes with the end-of-window displacement at fixed history (BDF1: 1/dt, BDF2:
+    /// 1.5/dt, trapezoidal Newmark: 2/dt). The coupler uses it to give the fluid a velocity
+    /// consistent with an accelerated displacement iterate; it does not change the fixed point.
+    fn velocity_per_displacement(&self, dt: f64) -> f64;
+    /// Start of a window: save the state.
+    fn begin_window(&mut self, time: f64, dt: f64) -> Result<(), ParticipantError>;
+    /// Return to the saved state.
+    fn restore(&mut self) -> Result<(), ParticipantError>;
+    /// Solve the window with interface nodal forces (N/m, flat) → interface motion at the
+    /// window end.
+    fn solve(&mut self, dt: f64, interface_forces: &[f64]) -> Result<InterfaceMotion, ParticipantError>;
+    /// The window converged: push histories and advance.
+    fn accept_window(&mut self) -> Result<(), ParticipantError>;
+}

@@ -1,0 +1,715 @@
+//! Coupling schemes and the per-window driver.
+//!
+//! - **serial-implicit** (Gauss–Seidel): fluid with the displacement iterate, then solid with
+//!   the fluid forces; fixed-point variable = interface displacement (block `displacement`).
+//! - **parallel-implicit** (Jacobi): fluid (with the displacement iterate) and solid (with the
+//!   force iterate) at the same time — on two threads when the links are threaded; fixed-point
+//!   variable = `[displacement | force]`, each block scaled by the acceleration's preconditioner.
+//! - **explicit**: one fluid pass with the extrapolated motion, one solid pass; no iteration.
+//!
+//! The fluid needs a velocity with each displacement iterate `d`: the coupler gives it
+//! `v(d) = ṽ + κ (d − d̃)` where `(d̃, ṽ)` is the solid's latest output and `κ = ∂v/∂w` of its
+//! time integrator ([`crate::SolidParticipant::velocity_per_displacement`]); at the fixed point
+//! `v = ṽ` exactly, κ only affects the convergence rate.
+//!
+//! Initial guess per window by extrapolation of the accepted windows (order 0: last value;
+//! order 1: linear in time with the dt ratio). Not converging within `max_iterations` is a
+//! [`CouplingError::NotConverged`] (participants are restored to the window start), unlike
+//! preCICE which accepts the window silently.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use tracing::{debug, info, warn};
+
+use crate::acceleration::{Acceleration, WindowContext};
+use crate::error::CouplingError;
+use crate::layout::{BlockKind, BlockLayout, ConvergenceCriterion, DataBlock, RelativeTo};
+use crate::linalg::{all_finite, norm};
+use crate::participant::InterfaceMotion;
+use crate::transport::{ParticipantLink, Reply, Request};
+
+/// Which coupling scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SchemeKind {
+    /// Gauss–Seidel, fixed point on the interface displacement.
+    SerialImplicit,
+    /// Jacobi on stacked displacement + force.
+    ParallelImplicit,
+    /// One staggered pass per window.
+    Explicit,
+}
+
+/// How the fluid mesh follows the interface (DESIGN.md §7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GeometryCoupling {
+    /// Mesh moved (and the fluid operator rebuilt) at every coupling iteration.
+    Implicit,
+    /// Mesh moved once per window, at its start, to the last accepted interface position.
+    Lagged,
+}
+
+/// Coupling parameters.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CouplingConfig {
+    /// Scheme.
+    pub scheme: SchemeKind,
+    /// Cap on coupling iterations per window (preCICE `max-iterations`).
+    pub max_iterations: usize,
+    /// Minimum iterations before convergence may be declared (preCICE `min-iterations`).
+    pub min_iterations: usize,
+    /// Criterion on the displacement residual (m). Default: relative 1e-6 of the window
+    /// increment, absolute 1e-15 m.
+    pub displacement_convergence: ConvergenceCriterion,
+    /// Criterion on the force residual (N/m), parallel-implicit only. Default relative 1e-6.
+    pub force_convergence: ConvergenceCriterion,
+    /// Extrapolation order of the initial guess (0 or 1).
+    pub extrapolation_order: usize,
+    /// Geometry coupling.
+    pub geometry: GeometryCoupling,
+}
+
+impl Default for CouplingConfig {
+    fn default() -> Self {
+        Self {
+            scheme: SchemeKind::SerialImplicit,
+            max_iterations: 50,
+            min_iterations: 1,
+            displacement_convergence: ConvergenceCriterion::relative_increment(1e-6).with_absolute(1e-15),
+            force_convergence: ConvergenceCriterion::relative(1e-6).with_absolute(1e-18),
+            extrapolation_order: 1,
+            geometry: GeometryCoupling::Implicit,
+        }
+    }
+}
+
+/// Interface data at a window end (SI, flat vectors).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InterfaceState {
+    /// Displacement from the reference configuration, m.
+    pub displacement: Vec<f64>,
+    /// Velocity, m/s.
+    pub velocity: Vec<f64>,
+    /// Nodal force of the fluid on the particle, N/m.
+    pub forces: Vec<f64>,
+}
+
+impl InterfaceState {
+    /// All zeros for `n` flat entries.
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            displacement: vec![0.0; n],
+            velocity: vec![0.0; n],
+            forces: vec![0.0; n],
+        }
+    }
+}
+
+/// Wall-clock seconds per stage of a window (summed over iterations).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageSeconds {
+    /// Mesh motion (mover hook).
+    pub mesh: f64,
+    /// Electric potential solve.
+    pub electric: f64,
+    /// Fluid flow solve.
+    pub fluid: f64,
+    /// Solid solve.
+    pub solid: f64,
+    /// Acceleration.
+    pub acceleration: f64,
+    /// Whole window as the coupler saw it (includes communication and waiting).
+    pub wall: f64,
+}
+
+/// Diagnostics of one window (also what the case runner writes to CSV).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WindowReport {
+    /// Window index.
+    pub window: u64,
+    /// Window start time, s.
+    pub time: f64,
+    /// Window length, s.
+    pub dt: f64,
+    /// Coupling iterations (evaluations of the fixed-point map).
+    pub iterations: usize,
+    /// Whether the criteria were met (false only inside a `NotConverged` error path).
+    pub converged: bool,
+    /// Block names, in order of the residual columns.
+    pub block_names: Vec<String>,
+    /// `‖r_b‖` per iteration and block (block units).
+    pub residual_norms: Vec<Vec<f64>>,
+    /// `‖r_b‖ / ‖reference_b‖` per iteration and block.
+    pub relative_residuals: Vec<Vec<f64>>,
+    /// QN columns used at each acceleration step.
+    pub columns_used: Vec<usize>,
+    /// Columns dropped by filter or cap during the window.
+    pub columns_filtered: usize,
+    /// Stage times.
+    pub seconds: StageSeconds,
+    /// True when the fluid mesh was regenerated during the window.
+    pub remeshed: bool,
+}
+
+impl WindowReport {
+    /// CSV header matching [`WindowReport::csv_row`].
+    pub fn csv_header() -> &'static str {
+        "window,time_s,dt_s,iterations,converged,final_residuals,final_relative_residuals,max_columns_used,columns_filtered,\
+         mesh_s,electric_s,fluid_s,solid_s,acceleration_s,wall_s,remeshed"
+    }
+
+    /// One CSV row; multi-block residuals are joined with ';'.
+    pub fn csv_row(&self) -> String {
+        let join = |v: Option<&Vec<f64>>| {
+            v.map(|r| r.iter().map(|x| format!("{x:.6e}")).collect::<Vec<_>>().join(";"))
+                .unwrap_or_default()
+        };
+        let s = &self.seconds;
+        format!(
+            "{},{:.9e},{:.6e},{},{},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            self.window,
+            self.time,
+            self.dt,
+            self.iterations,
+            self.converged,
+            join(self.residual_norms.last()),
+            join(self.relative_residuals.last()),
+            self.columns_used.iter().copied().max().unwrap_or(0),
+            self.columns_filtered,
+            s.mesh,
+            s.electric,
+            s.fluid,
+            s.solid,
+            s.acceleration,
+            s.wall,
+            self.remeshed
+        )
+    }
+}
+
+/// Everything the coupler needs to resume (participants checkpoint themselves).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CouplerCheckpoint {
+    /// Next window index.
+    pub window: u64,
+    /// Current time, s.
+    pub time: f64,
+    /// Accepted interface states, newest last, with the dt that produced each (s).
+    pub history: Vec<(f64, InterfaceState)>,
+    /// `∂v/∂w` last reported by the solid, 1/s.
+    pub velocity_per_displacement: f64,
+    /// Name of the acceleration that wrote `acceleration_state`.
+    pub acceleration: String,
+    /// The acceleration's serialised state (quasi-Newton history included).
+    pub acceleration_state: Vec<u8>,
+}
+
+impl CouplerCheckpoint {
+    /// bincode 2 bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        bincode::serde::encode_to_vec(self, bincode::config::standard()).expect("in-memory encoding cannot fail")
+    }
+
+    /// From bytes written by [`CouplerCheckpoint::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CouplingError> {
+        bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+            .map(|(c, _)| c)
+            .map_err(|e| CouplingError::Checkpoint(format!("not a coupler checkpoint: {e}")))
+    }
+}
+
+/// The coupling driver: owns the two participant links and the acceleration, and advances
+/// one time window per [`Coupler::advance`].
+pub struct Coupler {
+    config: CouplingConfig,
+    fluid: ParticipantLink,
+    solid: ParticipantLink,
+    acceleration: Box<dyn Acceleration>,
+    layout: BlockLayout,
+    n: usize,
+    reference_coords: Vec<f64>,
+    time: f64,
+    window: u64,
+    /// Accepted states (dt, state), newest last; at most 3 kept.
+    history: VecDeque<(f64, InterfaceState)>,
+    kappa: f64,
+    last_report: Option<WindowReport>,
+}
+
+fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool), CouplingError> {
+    match r {
+        Reply::Forces {
+            forces,
+            mesh_seconds,
+            electric_seconds,
+            flow_seconds,
+            remeshed,
+        } => Ok((forces, mesh_seconds, electric_seconds, flow_seconds, remeshed)),
+        other => Err(CouplingError::Transport(format!(
+            "{who}: expected forces, got {other:?}"
+        ))),
+    }
+}
+
+fn expect_motion(r: Reply) -> Result<(InterfaceMotion, f64, f64), CouplingError> {
+    match r {
+        Reply::Motion {
+            motion,
+            velocity_per_displacement,
+            seconds,
+        } => Ok((motion, velocity_per_displacement, seconds)),
+        other => Err(CouplingError::Transport(format!(
+            "solid: expected motion, got {other:?}"
+        ))),
+    }
+}
+
+impl Coupler {
+    /// Builds the driver; asks both participants for their interface length (they must agree)
+    /// and the solid for the reference interface coordinates. Initial state: all zeros.
+    pub fn new(
+        config: CouplingConfig,
+        mut fluid: ParticipantLink,
+        mut solid: ParticipantLink,
+        mut acceleration: Box<dyn Acceleration>,
+    ) -> Result<Self, CouplingError> {
+        if config.max_iterations == 0 {
+            return Err(CouplingError::Config(
+                "`max_iterations` is 0: set it to at least 1 (e.g. 50)".into(),
+            ));
+        }
+        if config.extrapolation_order > 1 {
+            return Err(CouplingError::Config(format!(
+                "`extrapolation_order` = {} is not supported: use 0 (last value) or 1 (linear)",
+                config.extrapolation_order
+            )));
+        }
+        let nf = match fluid.call(Request::Describe)? {
+            Reply::Description { interface_len, .. } => interface_len,
+            other => {
+                return Err(CouplingError::Transport(format!(
+                    "fluid: expected a description, got {other:?}"
+                )))
+            }
+        };
+        let (ns, coords) = match solid.call(Request::Describe)? {
+            Reply::Description {
+                interface_len,
+                reference_coords,
+            } => (interface_len, reference_coords),
+            other => {
+                return Err(CouplingError::Transport(format!(
+                    "solid: expected a description, got {other:?}"
+                )))
+            }
+        };
+        if nf != ns || nf % 2 != 0 || nf == 0 {
+            return Err(CouplingError::Config(format!(
+                "interface lengths disagree or are invalid: fluid {nf}, solid {ns} (both must be 2 × the number of \
+                 interface nodes, same node order)"
+            )));
+        }
+        if coords.len() != ns {
+            return Err(CouplingError::Config(format!(
+                "solid reference_interface_coords has {} entries, expected {ns}",
+                coords.len()
+            )));
+        }
+        let d = DataBlock {
+            kind: BlockKind::Displacement,
+            len: ns,
+            vector_2d: true,
+        };
+        let f = DataBlock {
+            kind: BlockKind::Force,
+            len: ns,
+            vector_2d: true,
+        };
+        let layout = match config.scheme {
+            SchemeKind::ParallelImplicit => BlockLayout::new(vec![d, f]),
+            _ => BlockLayout::new(vec![d]),
+        };
+        acceleration.initialize(&layout);
+        let mut history = VecDeque::new();
+        history.push_back((0.0, InterfaceState::zeros(ns)));
+        Ok(Self {
+            config,
+            fluid,
+            solid,
+            acceleration,
+            layout,
+            n: ns,
+            reference_coords: coords,
+            time: 0.0,
+            window: 0,
+            history,
+            kappa: 0.0,
+            last_report: None,
+        })
+    }
+
+    /// Replaces the initial state (e.g. initial forces from a first fluid solve).
+    pub fn set_initial_state(&mut self, state: InterfaceState) -> Result<(), CouplingError> {
+        for (name, v) in [
+            ("displacement", &state.displacement),
+            ("velocity", &state.velocity),
+            ("forces", &state.forces),
+        ] {
+            if v.len() != self.n {
+                return Err(CouplingError::Config(format!(
+                    "initial {name} has {} entries, expected {}",
+                    v.len(),
+                    self.n
+                )));
+            }
+        }
+        self.history.clear();
+        self.history.push_back((0.0, state));
+        Ok(())
+    }
+
+    /// Current time, s (end of the last accepted window).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Index of the next window.
+    pub fn window(&self) -> u64 {
+        self.window
+    }
+
+    /// Last accepted interface state.
+    pub fn state(&self) -> &InterfaceState {
+        &self.history.back().expect("history never empty").1
+    }
+
+    /// Fixed-point layout.
+    pub fn layout(&self) -> &BlockLayout {
+        &self.layout
+    }
+
+    /// Report of the last window attempted (converged or not).
+    pub fn last_report(&self) -> Option<&WindowReport> {
+        self.last_report.as_ref()
+    }
+
+    /// Reference interface coordinates, m.
+    pub fn reference_coords(&self) -> &[f64] {
+        &self.reference_coords
+    }
+
+    /// Coupling state for a checkpoint.
+    pub fn checkpoint(&self) -> CouplerCheckpoint {
+        CouplerCheckpoint {
+            window: self.window,
+            time: self.time,
+            history: self.history.iter().cloned().collect(),
+            velocity_per_displacement: self.kappa,
+            acceleration: self.acceleration.name().to_string(),
+            acceleration_state: self.acceleration.checkpoint(),
+        }
+    }
+
+    /// Restores a checkpoint written by [`Coupler::checkpoint`] (same acceleration type).
+    pub fn restore_checkpoint(&mut self, c: &CouplerCheckpoint) -> Result<(), CouplingError> {
+        if c.acceleration != self.acceleration.name() {
+            return Err(CouplingError::Checkpoint(format!(
+                "checkpoint holds `{}` acceleration state but this coupler uses `{}`",
+                c.acceleration,
+                self.acceleration.name()
+            )));
+        }
+        if c.history.is_empty() || c.history.iter().any(|(_, s)| s.displacement.len() != self.n) {
+            return Err(CouplingError::Checkpoint(
+                "interface history does not match the interface length".into(),
+            ));
+        }
+        self.acceleration.restore_checkpoint(&c.acceleration_state)?;
+        self.window = c.window;
+        self.time = c.time;
+        self.history = c.history.iter().cloned().collect();
+        self.kappa = c.velocity_per_displacement;
+        Ok(())
+    }
+
+    fn extrapolate(&self, dt: f64) -> InterfaceState {
+        let (_, last) = self.history.back().expect("history never empty");
+        if self.config.extrapolation_order == 0 || self.history.len() < 2 {
+            return last.clone();
+        }
+        let (dt_last, _) = self.history.back().unwrap();
+        let (_, prev) = &self.history[self.history.len() - 2];
+        let ratio = if *dt_last > 0.0 { dt / dt_last } else { 0.0 };
+        let ex = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x + ratio * (x - y)).collect::<Vec<_>>();
+        InterfaceState {
+            displacement: ex(&last.displacement, &prev.displacement),
+            velocity: ex(&last.velocity, &prev.velocity),
+            forces: ex(&last.forces, &prev.forces),
+        }
+    }
+
+    /// Posts the same request to both participants, then collects both replies (so both work
+    /// at the same time on threaded links); the first error wins after both are collected.
+    fn both(&mut self, request: Request) -> Result<(), CouplingError> {
+        self.fluid.post(request.clone())?;
+        self.solid.post(request)?;
+        let a = self.fluid.collect();
+        let b = self.solid.collect();
+        a?;
+        b?;
+        Ok(())
+    }
+
+    fn fail_window(&mut self, err: CouplingError) -> CouplingError {
+        self.acceleration.discard_window();
+        if let Err(e) = self.both(Request::Restore) {
+            warn!(error = %e, "restoring participants after a failed window also failed");
+        }
+        err
+    }
+
+    /// Advances one time window of length `dt` (s). On `Err` the window is not advanced and both
+    /// participants are back at the window start: the caller may retry, e.g. with a smaller dt.
+    pub fn advance(&mut self, dt: f64) -> Result<WindowReport, CouplingError> {
+        if !(dt > 0.0) || !dt.is_finite() {
+            return Err(CouplingError::Config(format!(
+                "time step dt = {dt} s must be positive and finite"
+            )));
+        }
+        let wall0 = Instant::now();
+        let n = self.n;
+        let prediction = self.extrapolate(dt);
+        let accepted = self.state().clone();
+        self.both(Request::BeginWindow { time: self.time, dt })?;
+        let coords: Vec<f64> = self
+            .reference_coords
+            .iter()
+            .zip(&accepted.displacement)
+            .map(|(x, d)| x + d)
+            .collect();
+        self.acceleration.begin_window(&WindowContext {
+            window: self.window,
+            time: self.time,
+            dt,
+            interface_coords: Some(&coords),
+        });
+        let mut report = WindowReport {
+            window: self.window,
+            time: self.time,
+            dt,
+            block_names: self.layout.blocks().iter().map(|b| b.kind.name().to_string()).collect(),
+            ..Default::default()
+        };
+        if self.config.geometry == GeometryCoupling::Lagged && self.config.scheme != SchemeKind::Explicit {
+            let r = self.fluid.call(Request::MoveMesh {
+                dt,
+                displacement: accepted.displacement.clone(),
+            });
+            match r.and_then(|r| expect_forces(r, "fluid")) {
+                Ok((_, mesh, _, _, remeshed)) => {
+                    report.seconds.mesh += mesh;
+                    report.remeshed |= remeshed;
+                }
+                Err(e) => return Err(self.fail_window(e)),
+            }
+        }
+        let move_each_iteration =
+            self.config.geometry == GeometryCoupling::Implicit || self.config.scheme == SchemeKind::Explicit;
+        let parallel = self.config.scheme == SchemeKind::ParallelImplicit;
+
+        // Fixed-point iterate x and the anchor of the velocity map v(d) = v_a + κ (d − d_a).
+        let mut x: Vec<f64> = if parallel {
+            prediction
+                .displacement
+                .iter()
+                .chain(&prediction.forces)
+                .copied()
+                .collect()
+        } else {
+            prediction.displacement.clone()
+        };
+        let mut anchor_d = prediction.displacement.clone();
+        let mut anchor_v = prediction.velocity.clone();
+        let mut kappa = 0.0; // until the solid answered in this window, use the prediction's velocity
+        let mut x_next = vec![0.0; x.len()];
+        let max_it = if self.config.scheme == SchemeKind::Explicit {
+            1
+        } else {
+            self.config.max_iterations
+        };
+        let mut last_norms = Vec::new();
+
+        for it in 1..=max_it {
+            if it > 1 {
+                if let Err(e) = self.both(Request::Restore) {
+                    return Err(self.fail_window(e));
+                }
+            }
+            let d = &x[..n];
+            let velocity: Vec<f64> = (0..n).map(|i| anchor_v[i] + kappa * (d[i] - anchor_d[i])).collect();
+            let fluid_req = Request::FluidIteration {
+                dt,
+                move_mesh: move_each_iteration,
+                displacement: d.to_vec(),
+                velocity,
+            };
+            let outcome: Result<(Vec<f64>, InterfaceMotion), CouplingError> = (|| {
+                if parallel {
+                    // Jacobi: both at once.
+                    self.fluid.post(fluid_req)?;
+                    self.solid.post(Request::SolidIteration {
+                        dt,
+                        forces: x[n..].to_vec(),
+                    })?;
+                    let fr = self.fluid.collect();
+                    let sr = self.solid.collect();
+                    let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
+                    let (motion, k, s) = expect_motion(sr?)?;
+                    report.seconds.mesh += m;
+                    report.seconds.electric += e;
+                    report.seconds.fluid += fl;
+                    report.seconds.solid += s;
+                    report.remeshed |= rm;
+                    kappa = k;
+                    Ok((forces, motion))
+                } else {
+                    // Gauss–Seidel: fluid, then solid with the fluid's forces.
+                    let (forces, m, e, fl, rm) = expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
+                    report.seconds.mesh += m;
+                    report.seconds.electric += e;
+                    report.seconds.fluid += fl;
+                    report.remeshed |= rm;
+                    if forces.len() != n || !all_finite(&forces) {
+                        return Err(CouplingError::NonFinite {
+                            window: self.window,
+                            iteration: it,
+                            what: format!("fluid forces (length {}, expected {n})", forces.len()),
+                        });
+                    }
+                    let (motion, k, s) = expect_motion(self.solid.call(Request::SolidIteration {
+                        dt,
+                        forces: forces.clone(),
+                    })?)?;
+                    report.seconds.solid += s;
+                    kappa = k;
+                    Ok((forces, motion))
+                }
+            })();
+            let (forces, motion) = match outcome {
+                Ok(v) => v,
+                Err(e) => return Err(self.fail_window(e)),
+            };
+            let ok_len = forces.len() == n && motion.displacement.len() == n && motion.velocity.len() == n;
+            if !ok_len || !all_finite(&forces) || !all_finite(&motion.displacement) || !all_finite(&motion.velocity) {
+                let e = CouplingError::NonFinite {
+                    window: self.window,
+                    iteration: it,
+                    what: "participant output (forces or motion): NaN/inf or wrong length".into(),
+                };
+                return Err(self.fail_window(e));
+            }
+            anchor_d.clone_from(&motion.displacement);
+            anchor_v.clone_from(&motion.velocity);
+            let x_tilde: Vec<f64> = if parallel {
+                motion.displacement.iter().chain(&forces).copied().collect()
+            } else {
+                motion.displacement.clone()
+            };
+            // Convergence per block.
+            let r: Vec<f64> = x_tilde.iter().zip(&x).map(|(a, b)| a - b).collect();
+            let norms = self.layout.block_norms(&r);
+            let mut rel = Vec::with_capacity(norms.len());
+            let mut all_met = true;
+            for (b, block) in self.layout.blocks().iter().enumerate() {
+                let crit = match block.kind {
+                    BlockKind::Force => self.config.force_convergence,
+                    _ => self.config.displacement_convergence,
+                };
+                let range = self.layout.range(b);
+                let reference = match crit.relative_to {
+                    RelativeTo::Value => norm(&x_tilde[range.clone()]),
+                    RelativeTo::WindowIncrement => {
+                        let base = match block.kind {
+                            BlockKind::Force => &accepted.forces,
+                            _ => &accepted.displacement,
+                        };
+                        let inc: Vec<f64> = x_tilde[range].iter().zip(base).map(|(a, b)| a - b).collect();
+                        norm(&inc)
+                    }
+                };
+                rel.push(if reference > 0.0 {
+                    norms[b] / reference
+                } else {
+                    f64::INFINITY
+                });
+                all_met &= crit.is_met(norms[b], reference);
+            }
+            debug!(window = self.window, iteration = it, residuals = ?norms, relative = ?rel, "coupling iteration");
+            report.residual_norms.push(norms.clone());
+            report.relative_residuals.push(rel);
+            report.iterations = it;
+            last_norms = norms;
+            let explicit = self.config.scheme == SchemeKind::Explicit;
+            if explicit || (all_met && it >= self.config.min_iterations) {
+                if let Err(e) = self.both(Request::AcceptWindow) {
+                    return Err(self.fail_window(e));
+                }
+                self.acceleration.converged_window();
+                self.kappa = kappa;
+                let state = InterfaceState {
+                    displacement: motion.displacement,
+                    velocity: motion.velocity,
+                    forces,
+                };
+                self.history.push_back((dt, state));
+                while self.history.len() > 3 {
+                    self.history.pop_front();
+                }
+                self.time += dt;
+                self.window += 1;
+                report.converged = true;
+                report.seconds.wall = wall0.elapsed().as_secs_f64();
+                info!(
+                    window = report.window,
+                    iterations = report.iterations,
+                    residuals = ?report.residual_norms.last(),
+                    wall_s = report.seconds.wall,
+                    "coupling window converged"
+                );
+                self.last_report = Some(report.clone());
+                return Ok(report);
+            }
+            let t_acc = Instant::now();
+            let info = self.acceleration.accelerate(&x, &x_tilde, &mut x_next);
+            report.seconds.acceleration += t_acc.elapsed().as_secs_f64();
+            report.columns_used.push(info.columns_used);
+            report.columns_filtered += info.columns_filtered;
+            if !all_finite(&x_next) {
+                let e = CouplingError::NonFinite {
+                    window: self.window,
+                    iteration: it,
+                    what: "accelerated iterate".into(),
+                };
+                return Err(self.fail_window(e));
+            }
+            std::mem::swap(&mut x, &mut x_next);
+        }
+        report.seconds.wall = wall0.elapsed().as_secs_f64();
+        warn!(window = self.window, iterations = max_it, residuals = ?last_norms, "coupling window did not converge");
+        self.last_report = Some(report);
+        let e = CouplingError::NotConverged {
+            window: self.window,
+            time: self.time,
+            iterations: max_it,
+            residual_norms: last_norms,
+        };
+        Err(self.fail_window(e))
+    }
+
+    /// Stops both participants.
+    pub fn shutdown(mut self) {
+        self.fluid.shutdown();
+        self.solid.shutdown();
+    }
+}
