@@ -341,6 +341,22 @@ impl MeshMotion {
         })
     }
 
+    /// [`MeshMotion::new`] with the kernel mesher as remesher at `sizing` (pass the
+    /// sizing the initial mesh was generated with, so remeshed meshes match it).
+    pub fn with_kernel_remesher(
+        mesh: TriMesh,
+        interface_nodes: Vec<usize>,
+        sizing: fem_kernel::meshgen::channel::MeshSizing,
+        params: MeshMotionParams,
+    ) -> Result<Self, MeshMotionError> {
+        Self::new(
+            mesh,
+            interface_nodes,
+            params,
+            Some(Box::new(crate::remesh::KernelRemesher::new(sizing))),
+        )
+    }
+
     /// Area (m²) and centroid (m) of the particle enclosed by `interface_positions`
     /// (interface order).
     pub fn particle_area_centroid(&self, interface_positions: &[[f64; 2]]) -> (f64, [f64; 2]) {
@@ -670,5 +686,16 @@ impl MeshMotion {
     /// Parameters.
     pub fn params(&self) -> &MeshMotionParams {
         &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The coupler runs participants on their own threads.
+    #[test]
+    fn mesh_motion_is_send() {
+        fn assert_send<T: Send>() {}
+        assert_send::<super::MeshMotion>();
+        assert_send::<super::MeshUpdate>();
     }
 }

@@ -189,6 +189,9 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
     let mut worst_angle_any: f64 = 90.0;
     let mut worst_area_err: f64 = 0.0;
     let mut pos = x_ref.clone();
+    let mut history: Vec<Vec<[f64; 2]>> = vec![x_ref.clone()]; // prescribed xΓ at accepted levels
+    let window_speed = 40e-6 / (n_steps as f64 * dt); // m/s, the centroid's x-velocity
+    let mut worst_velocity_err: f64 = 0.0;
     for n in 1..=n_steps {
         let f = n as f64 / n_steps as f64;
         pos = rigid(
@@ -217,8 +220,45 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
         for (k, &node) in nodes.iter().enumerate() {
             assert_eq!(up.coords[node], pos[k], "step {n}: interface node {k}");
         }
-        // Area conservation (P2 areas): fluid + particle = window.
+        // Mesh velocity at the interface = BDF of the prescribed positions (the
+        // interface history survives every remesh exactly); BDF1 on the first step.
+        let scale = window_speed + 6e-6 * std::f64::consts::FRAC_PI_2 / (n_steps as f64 * dt);
+        for (k, &node) in nodes.iter().enumerate() {
+            let w = up.mesh_velocity[node];
+            let e = if n == 1 {
+                [
+                    (pos[k][0] - history[0][k][0]) / dt,
+                    (pos[k][1] - history[0][k][1]) / dt,
+                ]
+            } else {
+                let (a, b) = (
+                    &history[history.len() - 1][k],
+                    &history[history.len() - 2][k],
+                );
+                [
+                    (3.0 * pos[k][0] - 4.0 * a[0] + b[0]) / (2.0 * dt),
+                    (3.0 * pos[k][1] - 4.0 * a[1] + b[1]) / (2.0 * dt),
+                ]
+            };
+            let err = (w[0] - e[0]).abs().max((w[1] - e[1]).abs()) / scale;
+            worst_velocity_err = worst_velocity_err.max(err);
+            assert!(
+                err < 1e-8,
+                "step {n}: interface mesh velocity {w:?} vs {e:?}"
+            );
+        }
+        // Openings translate with the window: w = (U, 0) exactly (linear path), also
+        // across remeshes (their history is transferred from the old mesh).
         let mesh_now = motion.current_mesh();
+        for part in ["inlet", "outlet"] {
+            for k in mesh_now.part_nodes(mesh_now.part_id(part).unwrap()) {
+                let w = up.mesh_velocity[k];
+                let err = (w[0] - window_speed).abs().max(w[1].abs()) / window_speed;
+                assert!(err < 1e-6, "step {n}: {part} node {k} mesh velocity {w:?}");
+            }
+        }
+        history.push(pos.clone());
+        // Area conservation (P2 areas): fluid + particle = window.
         let fluid_area = p2_mesh_area(&mesh_now, &mesh_now.nodes);
         let (particle_area, _) = motion.particle_area_centroid(&pos);
         let err = (fluid_area + particle_area - channel.area()).abs() / channel.area();
@@ -233,7 +273,8 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
     let _ = enclosed_area_centroid;
     println!(
         "capsule 90° + 40 µm in {n_steps} steps: {n_remesh} remeshes, min angle after remesh {worst_angle_after_remesh:.2}°, \
-         min angle over all steps {worst_angle_any:.2}°, max area error {worst_area_err:.2e}"
+         min angle over all steps {worst_angle_any:.2}°, max area error {worst_area_err:.2e}, \
+         max interface mesh-velocity error {worst_velocity_err:.2e}"
     );
     for r in motion.remesh_history() {
         println!(
@@ -250,4 +291,65 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
         );
     }
     assert!(n_remesh >= 1, "90° of rotation needs at least one remesh");
+}
+
+/// Study (ignored; run with `--ignored --nocapture`): remeshes needed by the
+/// capsule scenario (90° + 40 µm in 200 steps) for stiffening exponents χ and
+/// window modes. With `WindowMode::Fixed` the 40 µm translation must be carried by
+/// the extension as well.
+#[test]
+#[ignore]
+fn study_stiffening_and_window() {
+    let (mesh, iface) = common::seed_capsule_mesh(90.0).unwrap();
+    let x_ref: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
+    println!(
+        "| χ | window | remeshes | min angle before remesh (°) | steps at which it remeshed |"
+    );
+    println!("|---|---|---|---|---|");
+    for window in [WindowMode::FollowParticle, WindowMode::Fixed] {
+        for chi in [0.0, 0.5, 1.0, 2.0] {
+            let mut params = MeshMotionParams {
+                window,
+                ..Default::default()
+            };
+            params.extension.stiffening_exponent = chi;
+            let mut motion = MeshMotion::new(
+                mesh.clone(),
+                iface.clone(),
+                params,
+                Some(Box::new(KernelRemesher::new(common::seed_sizing()))),
+            )
+            .unwrap();
+            let n_steps = 200;
+            let mut ok = true;
+            for n in 1..=n_steps {
+                let f = n as f64 / n_steps as f64;
+                let pos = rigid(
+                    &x_ref,
+                    [-20e-6, 0.0],
+                    -std::f64::consts::FRAC_PI_2 * f,
+                    [40e-6 * f, 0.0],
+                );
+                match motion.update(&pos, 0.5e-3) {
+                    Ok(_) => motion.accept_step().unwrap(),
+                    Err(e) => {
+                        println!("χ = {chi}, {window:?}: failed at step {n}: {e}");
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            let h = motion.remesh_history();
+            let worst = h
+                .iter()
+                .map(|r| r.old_quality.min_angle_deg)
+                .fold(90.0, f64::min);
+            let steps: Vec<usize> = h.iter().map(|r| r.step).collect();
+            println!(
+                "| {chi} | {window:?} | {}{} | {worst:.1} | {steps:?} |",
+                h.len(),
+                if ok { "" } else { " (failed)" }
+            );
+        }
+    }
 }
