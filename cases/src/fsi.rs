@@ -1,13 +1,423 @@
 //! The concrete coupled system: meshes from the kernel's generator, the fluid-plus-electric
-//! solver, the solid model, the mesh motion and the adapters to the coupler's traits.
+//! solver, the solid model (or rigid body), the mesh motion, and the adapters from these
+//! solvers to the coupler's participant traits.
+//!
+//! ```text
+//! FsiStepper::step_window ─► coupler::Coupler::advance(dt)
+//!     fluid thread: FluidSide  (MeshMotion.update → FluidSolver.set_mesh_motion / replace_mesh,
+//!                               solve_potential, solve_flow → nodal forces)
+//!     solid thread: SolidSide  (solid_solver::SolidParticipant: save/restore/solve_step/accept)
+//! ```
+//!
+//! Both sides live behind `Arc<Mutex<…>>`: the coupler's threads lock them during a window,
+//! the stepper reads them between windows (boundary, mean velocity, VTU, flow pictures).
+//!
+//! Checkpoints: the solver crates expose no complete state export yet (the solid's
+//! `set_state` drops the Newmark acceleration, the fluid and mesh motion have none), so a
+//! checkpoint stores the accepted window steps plus the coupler's own checkpoint, and
+//! `load_checkpoint` replays those windows (deterministic: sequential solvers, serial order)
+//! and then verifies the replayed coupler interface history against the stored one bit for bit.
 
-use crate::runner::{self, RunError, RunOptions, RunSummary};
-use crate::scene::Scene;
+use crate::runner::{self, CoupledStepper, FrameFiles, RunError, RunOptions, RunSummary, WindowFailure, WindowReport};
+use crate::scene::{AccelerationKind, CouplingSchemeKind, GeometryCoupling, ParticleShape, Scene, SolidIntegrator, SolidModel};
+use crate::effects::{Effect, EffectReport};
+use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
+use coupler::{Coupler, CouplingConfig, ConvergenceCriterion, FluidParticipant, SchemeKind, SolidParticipant as CouplerSolid};
+use fem_kernel::meshgen::{self, ChannelSpec, MeshSizing, ParticleSpec};
+use fluid_solver::{ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver, FluidSolverOptions, InflowProfile};
+use mesh_mover::{KernelRemesher, MeshMotion, MeshMotionParams, QualityPolicy, WindowMode};
+use serde::{Deserialize, Serialize};
+use solid_solver::{MaterialModel, SolidConfig, SolidParticipant, TimeIntegration};
+use std::path::Path;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+fn perr(e: impl std::fmt::Display) -> ParticipantError {
+    ParticipantError(e.to_string())
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
+    flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+fn flat(v: &[[f64; 2]]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p[0], p[1]]).collect()
+}
+
+/// The fluid side: solver + mesh motion.
+pub struct FluidSide {
+    pub solver: FluidSolver,
+    pub motion: MeshMotion,
+    /// Reference interface coordinates (m), interface order (= the solid's).
+    pub reference_interface: Vec<[f64; 2]>,
+    moved_this_window: bool,
+    pub remeshes: usize,
+}
+
+impl FluidSide {
+    fn move_to(&mut self, dt: f64, displacement: &[f64]) -> Result<bool, ParticipantError> {
+        let pos: Vec<[f64; 2]> = self.reference_interface.iter().zip(pairs(displacement)).map(|(x, d)| [x[0] + d[0], x[1] + d[1]]).collect();
+        let upd = self.motion.update(&pos, dt).map_err(|e| perr(format!("mesh motion: {e}")))?;
+        let mut remeshed = false;
+        if let Some(rep) = &upd.remeshed {
+            let vel = rep.transfer.apply(&self.solver.velocity()).map_err(|e| perr(format!("remesh field transfer: {e}")))?;
+            let mut mesh = rep.mesh.clone();
+            mesh.nodes.clone_from(&upd.coords);
+            self.solver.replace_mesh(mesh, rep.interface_nodes.clone(), &vel, None).map_err(|e| perr(format!("fluid after remesh: {e}")))?;
+            self.remeshes += 1;
+            remeshed = true;
+            tracing::info!(time = rep.time, old_min_angle = rep.old_quality.min_angle_deg, new_min_angle = rep.new_quality.min_angle_deg, elements = rep.new_elements, "fluid remeshed");
+        }
+        self.solver.set_mesh_motion(&upd.coords, &upd.mesh_velocity).map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
+        self.moved_this_window = true;
+        Ok(remeshed)
+    }
+}
+
+/// Adapter: [`FluidSide`] as the coupler's fluid participant.
+pub struct SharedFluid(pub Arc<Mutex<FluidSide>>);
+
+impl FluidParticipant for SharedFluid {
+    fn interface_len(&self) -> usize {
+        2 * lock(&self.0).reference_interface.len()
+    }
+    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
+        lock(&self.0).moved_this_window = false;
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<(), ParticipantError> {
+        // The solver's history moves only on accept; MeshMotion::update restarts from the
+        // accepted state at every call. Nothing to undo.
+        Ok(())
+    }
+    fn move_mesh(&mut self, dt: f64, interface_displacement: &[f64]) -> Result<MeshMoveReport, ParticipantError> {
+        let remeshed = lock(&self.0).move_to(dt, interface_displacement)?;
+        Ok(MeshMoveReport { remeshed })
+    }
+    fn solve_electric(&mut self) -> Result<(), ParticipantError> {
+        lock(&self.0).solver.solve_potential().map_err(|e| perr(format!("potential: {e}")))
+    }
+    fn solve_flow(&mut self, dt: f64, motion: &CouplerMotion) -> Result<Vec<f64>, ParticipantError> {
+        let mut s = lock(&self.0);
+        let v = pairs(&motion.velocity);
+        let f = s.solver.solve_flow(dt, &v).map_err(|e| perr(format!("flow: {e}")))?;
+        let out = f.total_flat();
+        if let Some(k) = out.iter().position(|x| !x.is_finite()) {
+            return Err(perr(format!("fluid interface force component {k} is not finite")));
+        }
+        Ok(out)
+    }
+    fn accept_window(&mut self) -> Result<(), ParticipantError> {
+        let mut s = lock(&self.0);
+        s.solver.accept_step();
+        if s.moved_this_window {
+            s.motion.accept_step().map_err(|e| perr(format!("mesh motion accept: {e}")))?;
+        }
+        Ok(())
+    }
+}
+
+/// The solid side: any particle model.
+pub struct SolidSide {
+    pub model: Box<dyn SolidParticipant>,
+    /// Reference solid mesh (m), for output.
+    pub mesh: fem_kernel::mesh::TriMesh,
+    pub integrator: TimeIntegration,
+}
+
+/// Adapter: [`SolidSide`] as the coupler's solid participant.
+pub struct SharedSolid(pub Arc<Mutex<SolidSide>>);
+
+impl CouplerSolid for SharedSolid {
+    fn interface_len(&self) -> usize {
+        2 * lock(&self.0).model.interface_nodes().len()
+    }
+    fn reference_interface_coords(&self) -> Vec<f64> {
+        flat(&lock(&self.0).model.reference_interface_coords())
+    }
+    fn velocity_per_displacement(&self, dt: f64) -> f64 {
+        match lock(&self.0).integrator.coefficients() {
+            Ok(Some((_, _, beta, gamma))) => gamma / (beta * dt),
+            _ => 1.0 / dt,
+        }
+    }
+    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
+        lock(&self.0).model.save_state();
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<(), ParticipantError> {
+        lock(&self.0).model.restore_state();
+        Ok(())
+    }
+    fn solve(&mut self, dt: f64, interface_forces: &[f64]) -> Result<CouplerMotion, ParticipantError> {
+        let m = lock(&self.0).model.solve_step(dt, &pairs(interface_forces)).map_err(|e| perr(format!("solid: {e}")))?;
+        Ok(CouplerMotion { displacement: flat(&m.displacement), velocity: flat(&m.velocity) })
+    }
+    fn accept_window(&mut self) -> Result<(), ParticipantError> {
+        lock(&self.0).model.accept_step();
+        Ok(())
+    }
+}
+
+/// Scene → solver inputs, exposed for tests and the bench.
+pub struct Built {
+    pub fluid: Arc<Mutex<FluidSide>>,
+    pub solid: Arc<Mutex<SolidSide>>,
+    pub coupler: Coupler,
+    pub fluid_nodes: usize,
+    pub solid_nodes: usize,
+    pub interface_nodes: usize,
+    pub build_seconds: f64,
+}
+
+/// Mesh sizing of a scene.
+pub fn sizing(scene: &Scene) -> MeshSizing {
+    MeshSizing { h_interface: scene.particle_spacing(), h_far: scene.far_spacing().max(scene.particle_spacing()), growth: 0.15 }
+}
+
+fn particle_spec(scene: &Scene) -> ParticleSpec {
+    let p = &scene.particle;
+    let shape = match p.shape {
+        ParticleShape::Capsule => meshgen::ParticleShape::Capsule { length: p.length.unwrap_or(0.0), radius: p.radius.unwrap_or(0.0) },
+        ParticleShape::Circle => meshgen::ParticleShape::Circle { radius: p.radius.unwrap_or(0.0) },
+        ParticleShape::Ellipse => meshgen::ParticleShape::Ellipse { semi_axes: p.semi_axes.unwrap_or([0.0, 0.0]) },
+    };
+    ParticleSpec { shape, centre: p.centre, angle: p.angle_deg.to_radians() }
+}
+
+/// Fluid parameters of a scene (SI).
+pub fn fluid_params(scene: &Scene) -> FluidParams {
+    let r = EffectReport::new(scene);
+    FluidParams {
+        density: scene.fluid.density,
+        viscosity: scene.fluid.viscosity,
+        permittivity: scene.fluid.permittivity,
+        zeta_particle: scene.electrokinetics.zeta_particle,
+        zeta_wall: scene.electrokinetics.zeta_wall,
+        length_scale: scene.particle_radius(),
+        velocity_scale: if r.velocity_scale > 0.0 { r.velocity_scale } else { 1e-4 },
+    }
+}
+
+/// Fluid effects of a scene.
+pub fn fluid_effects(scene: &Scene) -> FluidEffects {
+    let fx = scene.effect_set();
+    FluidEffects {
+        electric: fx.has(Effect::Electric),
+        electrophoresis: fx.has(Effect::Electrophoresis),
+        electroosmosis: fx.has(Effect::Electroosmosis),
+        dep: fx.has(Effect::Dep),
+        fluid_inertia: fx.has(Effect::FluidInertia),
+        convection: fx.has(Effect::Convection),
+        shear_flow: fx.has(Effect::ShearFlow),
+        pressure_flow: fx.has(Effect::PressureFlow),
+    }
+}
+
+/// Flow boundary conditions of a scene.
+pub fn flow_bc(scene: &Scene) -> FlowBoundaryConditions {
+    let fx = scene.effect_set();
+    let mut bc = FlowBoundaryConditions::seed_channel();
+    if fx.has(Effect::ShearFlow) {
+        let u = scene.flow.wall_speed.unwrap_or(0.0);
+        bc = bc.with("wall_top", FluidBoundaryKind::MovingWall { velocity: [u, 0.0] }).with("wall_bottom", FluidBoundaryKind::MovingWall { velocity: [-u, 0.0] });
+    }
+    if fx.has(Effect::PressureFlow) {
+        if let Some(u) = scene.flow.mean_inflow_velocity {
+            bc = bc.with("inlet", FluidBoundaryKind::Inflow(InflowProfile::Parabolic { max_velocity: 1.5 * u }));
+        } else if let Some(dp) = scene.flow.pressure_drop {
+            bc = bc.with("inlet", FluidBoundaryKind::NormalFlow { pressure: dp });
+        }
+    }
+    bc
+}
+
+fn solid_config(scene: &Scene) -> SolidConfig {
+    let s = &scene.solid;
+    let g = s.shear_modulus.unwrap_or(0.0);
+    let material = match s.model {
+        SolidModel::NeoHookean => MaterialModel::NeoHookean { shear_modulus: g },
+        SolidModel::NeoHookeanNearlyIncompressible => MaterialModel::NeoHookeanNearlyIncompressible { shear_modulus: g, bulk_modulus: s.bulk_modulus.unwrap_or(0.0) },
+        SolidModel::Svk => MaterialModel::StVenantKirchhoff { shear_modulus: g, poisson_ratio: s.poisson_ratio.unwrap_or(0.0) },
+        SolidModel::Linear => MaterialModel::LinearElastic { shear_modulus: g, poisson_ratio: s.poisson_ratio.unwrap_or(0.0) },
+        SolidModel::Rigid => MaterialModel::Rigid,
+    };
+    let mut c = SolidConfig::free_particle(material, s.density);
+    c.time_integration = match s.integrator {
+        SolidIntegrator::Newmark => TimeIntegration::NewmarkAverageAcceleration,
+        SolidIntegrator::GeneralizedAlpha => TimeIntegration::GeneralizedAlpha { rho_inf: s.rho_infinity },
+    };
+    c
+}
+
+fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acceleration> {
+    use coupler::acceleration::*;
+    let c = &scene.coupling;
+    match c.acceleration {
+        AccelerationKind::Constant => Box::new(ConstantRelaxation::new(c.initial_relaxation)),
+        AccelerationKind::Aitken => Box::new(Aitken::new(AitkenConfig { initial_relaxation: c.initial_relaxation, ..Default::default() })),
+        AccelerationKind::IqnIls => Box::new(IqnIls::new(IqnIlsConfig {
+            initial_relaxation: c.initial_relaxation,
+            max_used_iterations: c.max_used_iterations,
+            time_windows_reused: c.time_windows_reused,
+            filter_limit: c.filter_limit,
+            ..Default::default()
+        })),
+        AccelerationKind::IqnImvj => Box::new(IqnImvj::new(IqnImvjConfig { initial_relaxation: c.initial_relaxation, ..Default::default() })),
+        AccelerationKind::RigidModes => Box::new(RigidModeCorrection::new(RigidModeCorrectionConfig { initial_relaxation: c.initial_relaxation.max(0.1), ..Default::default() }, reference)),
+    }
+}
+
+/// Builds meshes, solvers, mesh motion and the coupler for `scene`.
+pub fn build(scene: &Scene) -> Result<Built, String> {
+    let t0 = Instant::now();
+    if scene.mesh.file.is_some() {
+        return Err("mesh.file: reading Gmsh meshes into the solvers is not available yet (the kernel has no .msh reader); remove mesh.file to use the generator".into());
+    }
+    let channel = ChannelSpec::centred(scene.channel.length, scene.channel.height);
+    let spec = particle_spec(scene);
+    let sz = sizing(scene);
+    let meshes = meshgen::mesh_channel_with_particle(&channel, Some(&spec), &sz, scene.mesh.symmetric).map_err(|e| format!("mesh generation: {e}"))?;
+    let solid_mesh = meshes.solid.clone().ok_or("mesh generation returned no particle mesh")?;
+    let iface = meshes.interface.clone();
+    let reference_interface: Vec<[f64; 2]> = iface.solid_nodes.iter().map(|&n| solid_mesh.nodes[n]).collect();
+    let e_field = scene.field_strength();
+    let fx = fluid_effects(scene);
+    let electric = if fx.needs_potential() { Some(ElectricBoundaryConditions::inlet_outlet(e_field * scene.channel.length)) } else { None };
+    let fluid_nodes = meshes.fluid.n_nodes();
+    let solver = FluidSolver::new(meshes.fluid.clone(), iface.fluid_nodes.clone(), fluid_params(scene), fx, flow_bc(scene), electric, FluidSolverOptions::default()).map_err(|e| format!("fluid solver: {e}"))?;
+    let mparams = MeshMotionParams {
+        window: if scene.mesh.follow_particle { WindowMode::FollowParticle } else { WindowMode::Fixed },
+        quality: QualityPolicy { min_relative_det_j: scene.mesh.remesh_min_quality, ..Default::default() },
+        ..Default::default()
+    };
+    let motion = MeshMotion::new(meshes.fluid, iface.fluid_nodes.clone(), mparams, Some(Box::new(KernelRemesher::new(sz)))).map_err(|e| format!("mesh motion: {e}"))?;
+    let sc = solid_config(scene);
+    let integrator = sc.time_integration;
+    let solid_nodes = solid_mesh.n_nodes();
+    let model = solid_solver::build_solid(solid_mesh.clone(), iface.solid_nodes.clone(), sc).map_err(|e| format!("solid: {e}"))?;
+    let fluid = Arc::new(Mutex::new(FluidSide { solver, motion, reference_interface: reference_interface.clone(), moved_this_window: false, remeshes: 0 }));
+    let solid = Arc::new(Mutex::new(SolidSide { model, integrator, mesh: solid_mesh }));
+    let c = &scene.coupling;
+    let config = CouplingConfig {
+        scheme: match c.scheme {
+            CouplingSchemeKind::SerialImplicit => SchemeKind::SerialImplicit,
+            CouplingSchemeKind::ParallelImplicit => SchemeKind::ParallelImplicit,
+            CouplingSchemeKind::Explicit => SchemeKind::Explicit,
+        },
+        max_iterations: c.max_iterations,
+        displacement_convergence: ConvergenceCriterion::relative_increment(c.relative_tolerance).with_absolute(c.absolute_tolerance),
+        geometry: match c.geometry {
+            GeometryCoupling::Lagged => coupler::scheme::GeometryCoupling::Lagged,
+            GeometryCoupling::Implicit => coupler::scheme::GeometryCoupling::Implicit,
+        },
+        ..Default::default()
+    };
+    let fl = coupler::transport::ParticipantLink::spawn_fluid(SharedFluid(fluid.clone()));
+    let sl = coupler::transport::ParticipantLink::spawn_solid(SharedSolid(solid.clone()));
+    let acc = acceleration(scene, flat(&reference_interface));
+    let coupler = Coupler::new(config, fl, sl, acc).map_err(|e| format!("coupler: {e}"))?;
+    Ok(Built { fluid, solid, coupler, fluid_nodes, solid_nodes, interface_nodes: iface.fluid_nodes.len(), build_seconds: t0.elapsed().as_secs_f64() })
+}
+
+#[derive(Serialize, Deserialize)]
+struct FsiCheckpoint {
+    /// Accepted window steps (s), in order.
+    steps: Vec<f64>,
+    /// The coupler's own checkpoint at the end of the last step.
+    coupler: Vec<u8>,
+}
+
+/// The coupled system as a [`CoupledStepper`].
+pub struct FsiStepper {
+    pub built: Built,
+    steps: Vec<f64>,
+    vtu: bool,
+}
+
+impl FsiStepper {
+    pub fn new(scene: &Scene) -> Result<Self, String> {
+        Ok(FsiStepper { built: build(scene)?, steps: Vec::new(), vtu: scene.output.vtu })
+    }
+}
+
+impl CoupledStepper for FsiStepper {
+    fn step_window(&mut self, _t: f64, dt: f64) -> Result<WindowReport, WindowFailure> {
+        match self.built.coupler.advance(dt) {
+            Ok(r) => {
+                self.steps.push(dt);
+                let residual = r.relative_residuals.last().and_then(|v| v.first()).copied().unwrap_or(0.0);
+                let s = &r.seconds;
+                Ok(WindowReport {
+                    iterations: r.iterations,
+                    residual,
+                    residual_history: r.relative_residuals.iter().filter_map(|v| v.first().copied()).collect(),
+                    qn_columns: r.columns_used.last().copied().unwrap_or(0),
+                    qn_filtered: r.columns_filtered,
+                    stage_seconds: vec![("mesh".into(), s.mesh), ("electric".into(), s.electric), ("fluid".into(), s.fluid), ("solid".into(), s.solid), ("acceleration".into(), s.acceleration)],
+                    remeshed: r.remeshed,
+                })
+            }
+            Err(e) => Err(WindowFailure { reason: e.to_string(), retry_with_smaller_step: true }),
+        }
+    }
+
+    fn particle_boundary(&self) -> Vec<[f64; 2]> {
+        let s = lock(&self.built.solid);
+        let d = s.model.displacement();
+        let nodes = s.model.interface_nodes().to_vec();
+        s.model.reference_interface_coords().iter().zip(&nodes).map(|(x, &n)| [x[0] + d[n][0], x[1] + d[n][1]]).collect()
+    }
+
+    fn mean_velocity(&self) -> [f64; 2] {
+        lock(&self.built.solid).model.mean_velocity()
+    }
+
+    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
+        let ck = FsiCheckpoint { steps: self.steps.clone(), coupler: self.built.coupler.checkpoint().to_bytes() };
+        bincode::serde::encode_to_vec(&ck, bincode::config::standard()).map_err(|e| e.to_string())
+    }
+
+    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let (ck, _): (FsiCheckpoint, usize) = bincode::serde::decode_from_slice(bytes, bincode::config::standard()).map_err(|e| format!("checkpoint: {e}"))?;
+        let t0 = Instant::now();
+        let mut t = 0.0;
+        for (k, &dt) in ck.steps.iter().enumerate() {
+            self.step_window(t, dt).map_err(|f| format!("replaying window {k} (t = {t:.6e} s) failed: {}", f.reason))?;
+            t += dt;
+        }
+        let stored = coupler::scheme::CouplerCheckpoint::from_bytes(&ck.coupler).map_err(|e| format!("checkpoint: {e}"))?;
+        let now = self.built.coupler.checkpoint();
+        if now.history != stored.history || now.window != stored.window {
+            return Err("replayed state differs from the checkpoint (the solvers are not deterministic on this machine); start over with --force".into());
+        }
+        tracing::info!(windows = ck.steps.len(), seconds = t0.elapsed().as_secs_f64(), "checkpoint replayed and verified");
+        Ok(())
+    }
+
+    fn write_frame(&self, dir: &Path, index: usize) -> Result<FrameFiles, String> {
+        if !self.vtu {
+            return Ok(FrameFiles { files: Vec::new() });
+        }
+        crate::vtu::write_frames(self, dir, index)
+    }
+
+    fn fluid_velocity_at(&mut self, x: [f64; 2]) -> Option<[f64; 2]> {
+        lock(&self.built.fluid).solver.velocity_at(x)
+    }
+}
 
 /// Builds the coupled system for `scene` and runs it with [`runner::run`].
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    let _ = (scene, opts, runner::output_times);
-    Err(RunError::Failed(
-        "the coupled fluid-solid wiring is not built yet".into(),
-    ))
+    crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
+    let mut stepper = FsiStepper::new(scene).map_err(RunError::Failed)?;
+    {
+        let b = &stepper.built;
+        tracing::info!(fluid_nodes = b.fluid_nodes, solid_nodes = b.solid_nodes, interface_nodes = b.interface_nodes, seconds = b.build_seconds, "coupled system built");
+    }
+    runner::run(scene, &mut stepper, opts)
 }

@@ -27,6 +27,7 @@ pub mod runner;
 pub mod scene;
 pub mod shape;
 pub mod sweep;
+pub mod vtu;
 
 /// Testing aid: `EKFSI_STOP_AFTER_CHECKPOINTS=n` makes `ekfsi run` stop right after its n-th
 /// checkpoint without final outputs, as a killed run would leave its folder (for resume tests).

@@ -79,7 +79,7 @@ pub trait CoupledStepper {
         Ok(FrameFiles { files: Vec::new() })
     }
     /// Fluid velocity (m/s) at a point of the current fluid domain, for flow pictures.
-    fn fluid_velocity_at(&self, _x: [f64; 2]) -> Option<[f64; 2]> {
+    fn fluid_velocity_at(&mut self, _x: [f64; 2]) -> Option<[f64; 2]> {
         None
     }
 }
@@ -452,7 +452,7 @@ fn write_checkpoint(
 
 fn write_output_row(
     scene: &Scene,
-    stepper: &dyn CoupledStepper,
+    stepper: &mut dyn CoupledStepper,
     state: &mut RunnerState,
     dir: &Path,
     iters: usize,
@@ -518,10 +518,10 @@ fn write_output_row(
                     (c[1] + 0.8 * half_w).min(hh),
                 ];
                 let name = format!("flow_t{:.3}ms.png", state.t * 1e3);
-                let vel = |x: [f64; 2]| stepper.fluid_velocity_at(x);
-                if stepper.fluid_velocity_at(c).is_some()
-                    || stepper.fluid_velocity_at([window[0], c[1]]).is_some()
-                {
+                let available = stepper.fluid_velocity_at([window[0], c[1]]).is_some();
+                let cell = std::cell::RefCell::new(&mut *stepper);
+                let vel = |x: [f64; 2]| cell.borrow_mut().fluid_velocity_at(x);
+                if available {
                     crate::plots::flow_field_picture(
                         &dir.join(&name),
                         &format!(

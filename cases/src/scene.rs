@@ -259,10 +259,17 @@ pub enum CouplingSchemeKind {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AccelerationKind {
+    /// Constant under-relaxation by `initial_relaxation`.
     Constant,
+    /// Aitken's dynamic relaxation starting from `initial_relaxation`.
     Aitken,
+    /// Interface quasi-Newton, inverse least squares (columns reused across windows).
     #[default]
     IqnIls,
+    /// Interface quasi-Newton, inverse multi-vector Jacobian.
+    IqnImvj,
+    /// Rigid-mode coarse-space Newton plus Aitken on the deformation (free-floating bodies).
+    RigidModes,
 }
 
 /// Geometry coupling inside a window.
