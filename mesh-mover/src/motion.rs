@@ -44,7 +44,12 @@ pub trait FluidRemesher: Send {
     ) -> Result<(TriMesh, Vec<usize>), String>;
 }
 
-/// When to remesh.
+/// When to remesh: after every update, if an element is inverted, or the smallest
+/// angle or relative `det J` falls below its threshold. A threshold above 3/4 of
+/// the fresh reference mesh's own value is lowered to that 3/4, so that a new mesh
+/// whose quality is limited by the interface itself is not regenerated every step.
+/// A failed remesh is an error only when the moved mesh is inverted; otherwise it is
+/// logged and the moved mesh is used.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QualityPolicy {
     /// Remesh when the smallest corner angle of the moved mesh falls below this (degrees).
@@ -203,6 +208,8 @@ pub struct MeshMotion {
     time: f64,
     step: usize,
     quality: MeshQuality,
+    /// Quality of the reference mesh when it was generated.
+    reference_quality: MeshQuality,
     reports: Vec<RemeshReportSummary>,
     timings: UpdateTimings,
 }
@@ -336,6 +343,7 @@ impl MeshMotion {
             time: 0.0,
             step: 0,
             quality,
+            reference_quality: quality,
             reports: Vec::new(),
             timings: UpdateTimings::default(),
         })
@@ -371,6 +379,31 @@ impl MeshMotion {
         &mut self,
         interface_positions: &[[f64; 2]],
         dt: f64,
+    ) -> Result<MeshUpdate, MeshMotionError> {
+        self.update_impl(interface_positions, dt, false)
+    }
+
+    /// As [`Self::update`], but regenerate the mesh whatever its quality (needs a
+    /// remesher; errors otherwise). For a scene that wants a fresh mesh at a given
+    /// time, and for tests of the transfer.
+    pub fn update_and_remesh(
+        &mut self,
+        interface_positions: &[[f64; 2]],
+        dt: f64,
+    ) -> Result<MeshUpdate, MeshMotionError> {
+        if self.remesher.is_none() {
+            return Err(MeshMotionError::BadParameter(
+                "update_and_remesh needs a remesher: construct the MeshMotion with one and quality.remesh = true".into(),
+            ));
+        }
+        self.update_impl(interface_positions, dt, true)
+    }
+
+    fn update_impl(
+        &mut self,
+        interface_positions: &[[f64; 2]],
+        dt: f64,
+        force_remesh: bool,
     ) -> Result<MeshUpdate, MeshMotionError> {
         let t0 = std::time::Instant::now();
         let ni = self.interface_nodes.len();
@@ -441,15 +474,36 @@ impl MeshMotion {
         let seconds_quality = t_q.elapsed().as_secs_f64();
         let t_move = t0.elapsed().as_secs_f64();
         let policy = self.params.quality;
-        let poor = self.quality.n_inverted > 0
-            || self.quality.min_angle_deg < policy.min_angle_deg
-            || self.quality.min_relative_det_j < policy.min_relative_det_j;
+        // Triggers: the policy's thresholds, lowered to 3/4 of the fresh reference
+        // mesh's own quality when that is already below them (e.g. small input angles
+        // at a deformed interface), so a fresh mesh does not trigger a remesh at once.
+        let angle_trigger = policy
+            .min_angle_deg
+            .min(0.75 * self.reference_quality.min_angle_deg);
+        let det_trigger = policy
+            .min_relative_det_j
+            .min(0.75 * self.reference_quality.min_relative_det_j);
+        let poor = force_remesh
+            || self.quality.n_inverted > 0
+            || self.quality.min_angle_deg < angle_trigger
+            || self.quality.min_relative_det_j < det_trigger;
         let mut remeshed = None;
         let t_r = std::time::Instant::now();
         if poor {
+            let inverted = self.quality.n_inverted > 0;
             if self.remesher.is_some() {
-                remeshed = Some(Box::new(self.remesh(interface_positions, dt)?));
-            } else if self.quality.n_inverted > 0 {
+                match self.remesh(interface_positions, dt) {
+                    Ok(r) => remeshed = Some(Box::new(r)),
+                    // A failed remesh leaves the state untouched: carry on with the
+                    // moved (valid, if poor) mesh, fail only when it is inverted.
+                    Err(e) if !inverted && !force_remesh => tracing::warn!(
+                        error = %e,
+                        min_angle_deg = self.quality.min_angle_deg,
+                        "remeshing failed; continuing with the moved mesh"
+                    ),
+                    Err(e) => return Err(e),
+                }
+            } else if inverted {
                 return Err(MeshMotionError::Inverted {
                     n_inverted: self.quality.n_inverted,
                     detail: format!("min relative det J {:.3e}", self.quality.min_relative_det_j),
@@ -572,6 +626,7 @@ impl MeshMotion {
         self.interface_segments = segs;
         self.reference_offset = self.window_offset;
         self.quality = new_quality;
+        self.reference_quality = new_quality;
         let seconds = t0.elapsed().as_secs_f64();
         let report = RemeshReport {
             time: self.time + dt,

@@ -94,8 +94,7 @@ fn linear_field_transferred_exactly_across_a_remesh() {
     let (mesh, iface) = common::seed_capsule_mesh(90.0).unwrap();
     let x_iface: Vec<[f64; 2]> = iface.iter().map(|&k| mesh.nodes[k]).collect();
     // Move with the extension (a small rotation), then remesh the moved domain.
-    let mut params = MeshMotionParams::default();
-    params.quality.min_angle_deg = 59.0; // force a remesh on the first update
+    let params = MeshMotionParams::default();
     let mut motion = MeshMotion::new(
         mesh.clone(),
         iface,
@@ -112,8 +111,8 @@ fn linear_field_transferred_exactly_across_a_remesh() {
             MeshMotion::new(mesh.clone(), motion.interface_nodes().to_vec(), p, None).unwrap();
         m.update(&pos, 1e-4).unwrap().coords
     };
-    let up = motion.update(&pos, 1e-4).unwrap();
-    let report = up.remeshed.expect("the threshold forces a remesh");
+    let up = motion.update_and_remesh(&pos, 1e-4).unwrap();
+    let report = up.remeshed.expect("a forced remesh");
     assert_ne!(report.mesh.elements.len(), 0);
     let f = |x: [f64; 2]| [3.0 - 2e5 * x[0] + 7e5 * x[1], -1.0 + 4e5 * x[0]];
     let field: Vec<[f64; 2]> = old_moved.iter().map(|&x| f(x)).collect();
