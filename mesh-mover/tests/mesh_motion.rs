@@ -352,3 +352,74 @@ fn study_stiffening_and_window() {
         }
     }
 }
+
+/// A deforming particle in the narrowest channel of the seed (fig. 12: d = 20 µm):
+/// the 90° capsule (tips 4 µm from the walls) bends into a "C" opening toward the
+/// motion (tips 4 µm behind the centre, w_x = −κ (y − y_c)²/2 with κ = 2/9 µm⁻¹),
+/// rotates by 30°, drifts 0.5 µm laterally and travels 35 µm in 100 steps. The mesh must stay
+/// valid, remeshes (if any) must give min angle ≥ 15°, the interface must be
+/// reproduced exactly, and the areas must add up.
+#[test]
+fn bending_capsule_in_the_narrow_channel() {
+    use fem_kernel::meshgen::channel::{mesh_channel_with_particle, ChannelSpec};
+    let channel = ChannelSpec::centred(100e-6, 20e-6);
+    let m = mesh_channel_with_particle(
+        &channel,
+        Some(&common::seed_capsule(90.0)),
+        &common::seed_sizing(),
+        false,
+    )
+    .unwrap();
+    let iface = m.interface.fluid_nodes.clone();
+    let x_ref: Vec<[f64; 2]> = iface.iter().map(|&k| m.fluid.nodes[k]).collect();
+    let mut motion = MeshMotion::with_kernel_remesher(
+        m.fluid,
+        iface,
+        common::seed_sizing(),
+        MeshMotionParams::default(),
+    )
+    .unwrap();
+    let kappa = 2.0 / 9e-6;
+    let n_steps = 100;
+    let mut n_remesh = 0;
+    let mut worst: f64 = 90.0;
+    for n in 1..=n_steps {
+        let f = n as f64 / n_steps as f64;
+        let pos: Vec<[f64; 2]> = x_ref
+            .iter()
+            .map(|p| {
+                [
+                    p[0] - f * 0.5 * kappa * p[1] * p[1] + f * 35e-6,
+                    p[1] + f * 0.5e-6,
+                ]
+            })
+            .collect();
+        let up = motion.update(&pos, 1e-3).unwrap();
+        assert_eq!(up.quality.n_inverted, 0, "step {n}");
+        worst = worst.min(up.quality.min_angle_deg);
+        if let Some(r) = &up.remeshed {
+            n_remesh += 1;
+            assert!(
+                r.new_quality.min_angle_deg >= 15.0,
+                "step {n}: {}",
+                r.new_quality.min_angle_deg
+            );
+        }
+        for (k, &node) in motion.interface_nodes().iter().enumerate() {
+            assert_eq!(up.coords[node], pos[k]);
+        }
+        let mesh_now = motion.current_mesh();
+        let (pa, _) = motion.particle_area_centroid(&pos);
+        let window_area = 100e-6 * 20e-6;
+        let err = (p2_mesh_area(&mesh_now, &mesh_now.nodes) + pa - window_area).abs() / window_area;
+        assert!(err < 1e-8, "step {n}: area error {err:e}");
+        motion.accept_step().unwrap();
+    }
+    // The centroid moved by 35 µm minus the bending's mean −κ⟨y²⟩/2 shift; the
+    // window followed it.
+    println!(
+        "bending capsule, d = 20 µm: {n_remesh} remeshes, window offset {:.3} µm, min angle over all steps {worst:.2}°",
+        1e6 * motion.window_offset()
+    );
+    assert!(motion.window_offset() > 30e-6 && motion.window_offset() < 35e-6);
+}
