@@ -134,6 +134,11 @@ pub struct RefineOptions {
     pub max_vertices: usize,
     /// Maximum number of size-field passes.
     pub max_size_passes: usize,
+    /// Stop the size passes once fewer than this fraction of the triangles exceed
+    /// the size target, none of them by more than 2× in edge length (each pass
+    /// re-runs the whole refinement, so chasing the last few slightly-too-large
+    /// triangles costs a full pass).
+    pub size_tolerance_fraction: f64,
 }
 
 impl Default for RefineOptions {
@@ -143,6 +148,7 @@ impl Default for RefineOptions {
             size_slack: 1.3,
             max_vertices: 5_000_000,
             max_size_passes: 40,
+            size_tolerance_fraction: 1e-2,
         }
     }
 }
@@ -268,10 +274,13 @@ pub fn mesh_planar_domain(
         }
         excluded = result.excluded_faces.into_iter().collect();
         let mut new_points = Vec::new();
+        let mut n_kept = 0usize;
+        let mut worst: f64 = 0.0;
         for f in cdt.inner_faces() {
             if excluded.contains(&f.fix()) {
                 continue;
             }
+            n_kept += 1;
             let [a, b, c] = f.positions();
             let cen = [(a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0];
             let h = size.size_at(cen);
@@ -280,7 +289,9 @@ pub fn mesh_planar_domain(
                     "size field returned {h} at {cen:?}: it must be finite and positive"
                 )));
             }
-            if f.area() > slack2 * equilateral_area(h) {
+            let ratio = f.area() / (slack2 * equilateral_area(h));
+            worst = worst.max(ratio);
+            if ratio > 1.0 {
                 new_points.push(Point2::new(cen[0], cen[1]));
             }
         }
@@ -290,7 +301,11 @@ pub fn mesh_planar_domain(
             too_large = new_points.len(),
             "meshgen size pass"
         );
-        if new_points.is_empty() {
+        // Done when nothing is too large, or only a few triangles are, by at most 2× in edge.
+        if new_points.is_empty()
+            || ((new_points.len() as f64) <= options.size_tolerance_fraction * n_kept as f64
+                && worst <= 4.0)
+        {
             break;
         }
         if pass >= options.max_size_passes {
@@ -317,29 +332,28 @@ pub fn mesh_planar_domain(
     }
 
     // --- P2 mesh ---
-    let mut vertex_id = vec![usize::MAX; cdt.num_vertices()];
-    let mut tris: Vec<[usize; 3]> = Vec::with_capacity(cdt.num_inner_faces());
-    for f in cdt.inner_faces() {
-        if excluded.contains(&f.fix()) {
-            continue;
-        }
-        let v = f.vertices();
-        tris.push([v[0].fix().index(), v[1].fix().index(), v[2].fix().index()]);
+    let mut is_excluded = vec![false; cdt.num_all_faces()];
+    for f in &excluded {
+        is_excluded[f.index()] = true;
     }
-    if tris.is_empty() {
+    let kept =
+        |f: spade::handles::FaceHandle<'_, InnerTag, _, _, _, _>| !is_excluded[f.fix().index()];
+    // Mesh vertices: used spade vertices in spade order, so the loop vertices (spade
+    // indices 0..n_input, bulk loading keeps the order) come first, in loop order.
+    let mut vertex_id = vec![usize::MAX; cdt.num_vertices()];
+    let mut n_tris = 0;
+    for f in cdt.inner_faces().filter(|f| kept(*f)) {
+        n_tris += 1;
+        for v in f.vertices() {
+            vertex_id[v.fix().index()] = 0;
+        }
+    }
+    if n_tris == 0 {
         return Err(MeshError::InvalidInput(
             "the loops enclose no area (every triangle is outside): check the loops".into(),
         ));
     }
-    // Loop vertices first in loop order (their spade index is their input index).
     let mut nodes: Vec<[f64; 2]> = Vec::with_capacity(4 * cdt.num_vertices());
-    for t in &tris {
-        for &s in t {
-            if vertex_id[s] == usize::MAX {
-                vertex_id[s] = 0; // mark used
-            }
-        }
-    }
     for (s, v) in cdt.vertices().enumerate() {
         if vertex_id[s] != usize::MAX {
             vertex_id[s] = nodes.len();
@@ -350,17 +364,10 @@ pub fn mesh_planar_domain(
     let n_vertices = nodes.len();
     if let Some(s) = (0..n_input).find(|&s| vertex_id[s] == usize::MAX) {
         return Err(MeshError::InvalidInput(format!(
-            "loop vertex {s} at {:?} is not part of the meshed region: loops must bound the \
-             region (outer boundary around, holes inside, no stray loops)",
-            nodes.get(s)
+            "loop vertex {s} is not part of the meshed region: loops must bound the region \
+             (outer boundary around, holes inside, no stray loops)"
         )));
     }
-    // Spade index → mesh vertex is monotone over the loop vertices, and loop vertices are the
-    // first n_input spade vertices, so mesh vertex s = s for s < n_input.
-    let mut edge_node: HashMap<(usize, usize), usize> = HashMap::with_capacity(3 * tris.len());
-    let mut elements = Vec::with_capacity(tris.len());
-    let mut boundary_found: Vec<Option<BoundaryEdge>> = vec![None; n_input];
-    let mut loop_edge_slot = vec![usize::MAX; n_input]; // global loop edge → edge node id
     let loop_start: Vec<usize> = domain
         .loops
         .iter()
@@ -370,39 +377,67 @@ pub fn mesh_planar_domain(
             Some(s)
         })
         .collect();
-    for (e, t) in tris.iter().enumerate() {
+    let mut edge_node = vec![usize::MAX; cdt.num_undirected_edges()];
+    let mut elements = Vec::with_capacity(n_tris);
+    let mut boundary_found: Vec<Option<BoundaryEdge>> = vec![None; n_input];
+    let mut loop_edge_slot = vec![usize::MAX; n_input]; // global loop edge → edge node id
+    for f in cdt.inner_faces().filter(|f| kept(*f)) {
+        let e = elements.len();
+        let he = f.adjacent_edges(); // CCW; he[k] runs corner k → corner k+1
+        let t = [
+            he[0].from().fix().index(),
+            he[1].from().fix().index(),
+            he[2].from().fix().index(),
+        ];
         let c = [vertex_id[t[0]], vertex_id[t[1]], vertex_id[t[2]]];
         let mut el = [c[0], c[1], c[2], 0, 0, 0];
-        for (k, &(i0, i1)) in EDGE_CORNERS.iter().enumerate() {
-            let (sa, sb) = (t[i0], t[i1]);
-            let key = (sa.min(sb), sa.max(sb));
-            let id = *edge_node.entry(key).or_insert_with(|| {
-                let id = nodes.len();
-                match loop_edge_of.get(&key) {
-                    Some(&(l, i)) => nodes.push(domain.loops[l].edge_nodes[i]),
+        for (k, h) in he.iter().enumerate() {
+            let (i0, i1) = EDGE_CORNERS[k];
+            let u = h.as_undirected().fix().index();
+            let other_side_kept = h.rev().face().as_inner().is_some_and(|g| kept(g));
+            let loop_edge = if h.is_constraint_edge() {
+                let (sa, sb) = (t[i0], t[i1]);
+                loop_edge_of.get(&(sa.min(sb), sa.max(sb))).copied()
+            } else {
+                None
+            };
+            if edge_node[u] == usize::MAX {
+                edge_node[u] = nodes.len();
+                match loop_edge {
+                    Some((l, i)) => nodes.push(domain.loops[l].edge_nodes[i]),
                     None => {
                         let (p, q) = (nodes[c[i0]], nodes[c[i1]]);
                         nodes.push([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]);
                     }
                 }
-                id
-            });
+            }
+            let id = edge_node[u];
             el[3 + k] = id;
-            if let Some(&(l, i)) = loop_edge_of.get(&key) {
-                let g = loop_start[l] + i;
-                if boundary_found[g].is_some() {
+            match (loop_edge, other_side_kept) {
+                (Some((l, i)), false) => {
+                    let g = loop_start[l] + i;
+                    loop_edge_slot[g] = id;
+                    boundary_found[g] = Some(BoundaryEdge {
+                        nodes: [c[i0], c[i1], id],
+                        part: domain.loops[l].edge_parts[i],
+                        element: e,
+                        local_edge: k,
+                    });
+                }
+                (Some((l, i)), true) => {
                     return Err(MeshError::InvalidInput(format!(
                         "loop {l} edge {i} has the region on both sides: loops must not \
                          overlap or lie inside the region"
                     )));
                 }
-                loop_edge_slot[g] = id;
-                boundary_found[g] = Some(BoundaryEdge {
-                    nodes: [c[i0], c[i1], id],
-                    part: domain.loops[l].edge_parts[i],
-                    element: e,
-                    local_edge: k,
-                });
+                (None, false) => {
+                    return Err(MeshError::InvalidInput(format!(
+                        "the mesh has a free edge at {:?}–{:?} that is on no loop: loops do \
+                         not enclose the region",
+                        nodes[c[i0]], nodes[c[i1]]
+                    )));
+                }
+                (None, true) => {}
             }
         }
         elements.push(el);
@@ -418,22 +453,6 @@ pub fn mesh_planar_domain(
             }
         }
     }
-    // Every mesh edge with one element must be a loop edge.
-    let mut count: HashMap<(usize, usize), u8> = HashMap::with_capacity(edge_node.len());
-    for t in &tris {
-        for &(i0, i1) in &EDGE_CORNERS {
-            let key = (t[i0].min(t[i1]), t[i0].max(t[i1]));
-            *count.entry(key).or_insert(0) += 1;
-        }
-    }
-    if let Some((k, _)) = count
-        .iter()
-        .find(|(k, &c)| c == 1 && !loop_edge_of.contains_key(k))
-    {
-        return Err(MeshError::InvalidInput(format!(
-            "the mesh has a free edge {k:?} that is on no loop: loops do not enclose the region"
-        )));
-    }
     let loop_nodes = domain
         .loops
         .iter()
@@ -447,7 +466,6 @@ pub fn mesh_planar_domain(
                 .collect()
         })
         .collect();
-    // Renumber edge nodes? They are already after all vertices (vertex-first).
     let mesh = TriMesh {
         nodes,
         n_vertices,
@@ -460,16 +478,27 @@ pub fn mesh_planar_domain(
     Ok(PlanarMesh { mesh, loop_nodes })
 }
 
-/// Error if any element has a non-positive P2 Jacobian at its sample points.
+/// Error if any element is inverted: corner area ≤ 0, or (for elements with a
+/// boundary edge, the only ones whose edge nodes may be off the chord midpoint)
+/// a non-positive P2 Jacobian at the sample points of [`crate::quality`].
 pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
+    let bad = |e: usize, d: f64| {
+        MeshError::InvertedElement(format!(
+            "element {e} (corners {:?}) has relative det J = {d:.3e} ≤ 0: the boundary \
+             is too coarse for its curvature; refine h near curved boundaries",
+            mesh.corner_coords(e)
+        ))
+    };
     for e in 0..mesh.n_elements() {
-        let d = crate::quality::min_relative_det_j(&mesh.element_coords(e));
+        let a = mesh.corner_signed_area(e);
+        if !(a > 0.0) {
+            return Err(bad(e, a));
+        }
+    }
+    for b in &mesh.boundary {
+        let d = crate::quality::min_relative_det_j(&mesh.element_coords(b.element));
         if !(d > 0.0) {
-            return Err(MeshError::InvertedElement(format!(
-                "element {e} (corners {:?}) has relative det J = {d:.3e} ≤ 0: the boundary \
-                 is too coarse for its curvature; refine h near curved boundaries",
-                mesh.corner_coords(e)
-            )));
+            return Err(bad(b.element, d));
         }
     }
     Ok(())
