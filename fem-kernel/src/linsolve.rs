@@ -35,6 +35,9 @@ pub enum LinearSolveError {
     NotFactorized,
     /// The solution contains NaN or infinity.
     NonFinite,
+    /// After iterative refinement the componentwise backward error is still
+    /// above the solver's tolerance (wrong LDLᵀ signs, or a singular matrix).
+    Inaccurate { backward_error: f64, tolerance: f64 },
 }
 
 impl std::fmt::Display for LinearSolveError {
@@ -48,6 +51,13 @@ impl std::fmt::Display for LinearSolveError {
             }
             LinearSolveError::NotFactorized => write!(f, "solve called before factorize"),
             LinearSolveError::NonFinite => write!(f, "solution is not finite"),
+            LinearSolveError::Inaccurate {
+                backward_error,
+                tolerance,
+            } => write!(
+                f,
+                "solution inaccurate after iterative refinement: backward error {backward_error:e} > {tolerance:e}; check the LDLᵀ signs (+1 primal, −1 multiplier dofs) and that the matrix is nonsingular (e.g. pressure fixed in enclosed flow)"
+            ),
         }
     }
 }
@@ -121,8 +131,12 @@ pub struct SolveReport {
     /// Iterative-refinement steps that were accepted.
     pub refinement_steps: usize,
     /// `‖b − A x‖₂ / ‖b‖₂` of the returned solution (computed only when refinement
-    /// is enabled; `NaN`-free: 0 when `b = 0`, `-1` when not computed).
+    /// is enabled; 0 when `b = 0`, −1 when not computed).
     pub relative_residual: f64,
+    /// Componentwise backward error `maxᵢ |b − A x|ᵢ / (|A| |x| + |b|)ᵢ` (Oettli–Prager),
+    /// the measure refinement drives to machine precision; −1 when not computed.
+    /// Unlike the relative residual it is insensitive to badly scaled rows.
+    pub backward_error: f64,
 }
 
 /// Sizes that determine the memory a factorisation needs.
@@ -175,9 +189,11 @@ pub struct SparseSolver {
     par: Parallelism,
     /// Maximum refinement steps per solve.
     max_refinement: usize,
-    /// Relative regularisation value δ (LDLᵀ): replaced pivots become `±δ·max|a_ii|`.
+    /// Largest acceptable backward error after refinement.
+    accuracy_tolerance: f64,
+    /// Relative regularisation value δ (LDLᵀ), see [`SparseSolver::with_regularization`].
     reg_delta: f64,
-    /// Relative regularisation threshold ε (LDLᵀ): pivots below `ε·max|a_ii|` are replaced.
+    /// Relative regularisation threshold ε (LDLᵀ), see [`SparseSolver::with_regularization`].
     reg_epsilon: f64,
     pattern: Option<Arc<SparsityPattern>>,
     symbolic: Symbolic,
@@ -189,6 +205,8 @@ pub struct SparseSolver {
     work_x: Vec<f64>,
     work_r: Vec<f64>,
     work_b: Vec<f64>,
+    work_t: Vec<f64>,
+    effective_signs: Vec<i8>,
     timings: SolveTimings,
     last_report: SolveReport,
 }
@@ -210,6 +228,7 @@ impl SparseSolver {
             kind,
             par,
             max_refinement,
+            accuracy_tolerance: 1e-8,
             reg_delta: 1e-8,
             reg_epsilon: 1e-13,
             pattern: None,
@@ -222,10 +241,13 @@ impl SparseSolver {
             work_x: Vec::new(),
             work_r: Vec::new(),
             work_b: Vec::new(),
+            work_t: Vec::new(),
+            effective_signs: Vec::new(),
             timings: SolveTimings::default(),
             last_report: SolveReport {
                 refinement_steps: 0,
                 relative_residual: -1.0,
+                backward_error: -1.0,
             },
         }
     }
@@ -240,7 +262,9 @@ impl SparseSolver {
     /// matrices: `signs[i] = +1` on primal (velocity/displacement) dofs, `−1` on
     /// multiplier (pressure) dofs; `signs.len()` must equal the matrix dimension.
     /// Each solve runs up to 3 steps of iterative refinement against the true
-    /// matrix, stopping when the residual stops improving.
+    /// matrix, stopping when the residual stops improving. A row whose only
+    /// nonzero is its diagonal (an eliminated Dirichlet dof, a pinned pressure
+    /// with diagonal 1) takes the sign of that diagonal instead of `signs[i]`.
     pub fn signed_ldlt(signs: Vec<i8>, par: Parallelism) -> Self {
         Self::with_kind(SolverKind::SignedLdlt { signs }, par, 3)
     }
@@ -257,8 +281,17 @@ impl SparseSolver {
         self
     }
 
-    /// Set the LDLᵀ regularisation (relative to the largest diagonal magnitude):
-    /// pivots of the wrong sign or below `epsilon` are replaced by `±delta`.
+    /// Largest componentwise backward error accepted after refinement (default
+    /// 1e-8); above it `solve_in_place` returns [`LinearSolveError::Inaccurate`]
+    /// (the solution is still written to `rhs`). Only checked when refinement is on.
+    pub fn with_accuracy_tolerance(mut self, tolerance: f64) -> Self {
+        self.accuracy_tolerance = tolerance;
+        self
+    }
+
+    /// Set the LDLᵀ regularisation, relative to the largest Schur-complement
+    /// estimate of the multiplier rows (or the largest primal diagonal without
+    /// multipliers): pivots of the wrong sign or below `epsilon` are replaced by `±delta`.
     /// Defaults: `delta = 1e-8`, `epsilon = 1e-13`.
     pub fn with_regularization(mut self, delta: f64, epsilon: f64) -> Self {
         self.reg_delta = delta;
@@ -414,6 +447,108 @@ impl SparseSolver {
     }
 }
 
+/// Effective pivot signs and the absolute LDLᵀ regularisation `(δ, ε)`.
+///
+/// * A decoupled row (only its diagonal is nonzero: an eliminated Dirichlet
+///   dof, a pinned pressure with diagonal 1) keeps the sign of its diagonal,
+///   whatever the caller's sign says.
+/// * Scale: a replaced pivot of a multiplier (−1) dof stands in for its Schur
+///   complement, so `δ, ε` are relative to the largest estimate
+///   `S_j = Σ_i a_ij² / |a_ii|` (i primal) over the coupled multiplier rows;
+///   without multiplier rows, relative to the largest coupled `|a_jj|`. This keeps
+///   δ ≪ the true pivots whatever the units (a Stokes system in SI units has
+///   `S ~ h²/μ`, many orders below `μ`).
+fn regularization_scale(
+    a: &CscMatrix,
+    signs: &[i8],
+    effective: &mut Vec<i8>,
+    diag: &mut Vec<f64>,
+    rel_delta: f64,
+    rel_epsilon: f64,
+) -> (f64, f64) {
+    let n = a.n();
+    let (cp, ri) = (a.pattern().col_ptr(), a.pattern().row_idx());
+    effective.resize(n, 1);
+    diag.resize(n, 0.0);
+    let mut primal_scale = 0.0f64;
+    let mut any_scale = 0.0f64;
+    for j in 0..n {
+        let mut d = 0.0;
+        let mut coupled = false;
+        for k in cp[j]..cp[j + 1] {
+            if ri[k] == j {
+                d = a.values[k];
+            } else if a.values[k] != 0.0 {
+                coupled = true;
+            }
+        }
+        diag[j] = d;
+        any_scale = any_scale.max(d.abs());
+        effective[j] = if !coupled && d != 0.0 {
+            if d > 0.0 {
+                1
+            } else {
+                -1
+            }
+        } else {
+            if coupled && signs[j] > 0 {
+                primal_scale = primal_scale.max(d.abs());
+            }
+            // Coupled multiplier rows are marked 0 here and restored below.
+            if coupled && signs[j] < 0 {
+                0
+            } else {
+                signs[j]
+            }
+        };
+    }
+    let mut schur_scale = 0.0f64;
+    for j in 0..n {
+        if effective[j] != 0 {
+            continue;
+        }
+        effective[j] = -1;
+        let mut sj = diag[j].abs();
+        for k in cp[j]..cp[j + 1] {
+            let i = ri[k];
+            if i != j && signs[i] > 0 && diag[i] != 0.0 {
+                sj += a.values[k] * a.values[k] / diag[i].abs();
+            }
+        }
+        schur_scale = schur_scale.max(sj);
+    }
+    let scale = [schur_scale, primal_scale, any_scale, 1.0]
+        .into_iter()
+        .find(|s| *s > 0.0 && s.is_finite())
+        .unwrap_or(1.0);
+    (rel_delta * scale, rel_epsilon * scale)
+}
+
+/// Componentwise backward error `maxᵢ |rᵢ| / (|A||x| + |b|)ᵢ`; `t` is scratch of length n.
+fn backward_error(a: &CscMatrix, x: &[f64], b: &[f64], r: &[f64], t: &mut [f64]) -> f64 {
+    let p = a.pattern();
+    let (cp, ri) = (p.col_ptr(), p.row_idx());
+    t.iter_mut().zip(b).for_each(|(ti, bi)| *ti = bi.abs());
+    for j in 0..p.n() {
+        let xj = x[j].abs();
+        if xj == 0.0 {
+            continue;
+        }
+        for k in cp[j]..cp[j + 1] {
+            t[ri[k]] += a.values[k].abs() * xj;
+        }
+    }
+    let mut w = 0.0f64;
+    for (ri, ti) in r.iter().zip(t.iter()) {
+        if *ti > 0.0 {
+            w = w.max(ri.abs() / ti);
+        } else if *ri != 0.0 {
+            return f64::INFINITY;
+        }
+    }
+    w
+}
+
 fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -477,12 +612,18 @@ impl LinearSolver for SparseSolver {
                 })?;
             }
             (Symbolic::Cholesky(s), SolverKind::SignedLdlt { signs }) => {
-                let scale = (0..n).map(|i| a.get(i, i).abs()).fold(0.0f64, f64::max);
-                let scale = if scale > 0.0 { scale } else { 1.0 };
+                let (delta, epsilon) = regularization_scale(
+                    a,
+                    signs,
+                    &mut self.effective_signs,
+                    &mut self.work_x,
+                    self.reg_delta,
+                    self.reg_epsilon,
+                );
                 let reg = LdltRegularization {
-                    dynamic_regularization_signs: Some(signs.as_slice()),
-                    dynamic_regularization_delta: self.reg_delta * scale,
-                    dynamic_regularization_epsilon: self.reg_epsilon * scale,
+                    dynamic_regularization_signs: Some(self.effective_signs.as_slice()),
+                    dynamic_regularization_delta: delta,
+                    dynamic_regularization_epsilon: epsilon,
                 };
                 s.factorize_numeric_ldlt::<f64>(
                     &mut self.l_values,
@@ -543,6 +684,7 @@ impl LinearSolver for SparseSolver {
         let mut report = SolveReport {
             refinement_steps: 0,
             relative_residual: -1.0,
+            backward_error: -1.0,
         };
         if self.max_refinement == 0 {
             self.raw_solve(rhs);
@@ -550,41 +692,49 @@ impl LinearSolver for SparseSolver {
             let mut b = std::mem::take(&mut self.work_b);
             let mut r = std::mem::take(&mut self.work_r);
             let mut x = std::mem::take(&mut self.work_x);
+            let mut t_abs = std::mem::take(&mut self.work_t);
+            b.resize(n, 0.0);
+            r.resize(n, 0.0);
+            x.resize(n, 0.0);
+            t_abs.resize(n, 0.0);
             b.copy_from_slice(rhs);
             let bnorm = norm2(&b);
             self.raw_solve(rhs);
             residual(a, rhs, &b, &mut r);
+            let mut omega = backward_error(a, rhs, &b, &r, &mut t_abs);
             let mut rnorm = norm2(&r);
-            // Refinement: x ← x + A⁻¹ r while ‖r‖ keeps decreasing.
+            // Refinement x ← x + A⁻¹ r while the componentwise backward error
+            // keeps falling (stop at ~machine precision or on stagnation).
             while report.refinement_steps < self.max_refinement
-                && rnorm.is_finite()
-                && rnorm > 1e-15 * bnorm
+                && omega.is_finite()
+                && omega > 4.0 * f64::EPSILON
             {
                 x.copy_from_slice(&r);
                 self.raw_solve(&mut x);
                 for (xi, &ri) in x.iter_mut().zip(rhs.iter()) {
                     *xi += ri;
                 }
-                // r holds the candidate's residual; keep it only if it improved.
                 residual(a, &x, &b, &mut r);
-                let new = norm2(&r);
-                if new.is_finite() && new < 0.9 * rnorm {
-                    rhs.copy_from_slice(&x);
-                    rnorm = new;
-                    report.refinement_steps += 1;
-                } else {
-                    if new.is_finite() && new < rnorm {
-                        rhs.copy_from_slice(&x);
-                        rnorm = new;
-                        report.refinement_steps += 1;
-                    }
+                let new = backward_error(a, &x, &b, &r, &mut t_abs);
+                if !(new.is_finite() && new < omega) {
+                    // Not better: keep the previous iterate (its residual norm stays valid).
+                    break;
+                }
+                rhs.copy_from_slice(&x);
+                report.refinement_steps += 1;
+                let stagnating = new > 0.5 * omega;
+                omega = new;
+                rnorm = norm2(&r);
+                if stagnating {
                     break;
                 }
             }
             report.relative_residual = if bnorm > 0.0 { rnorm / bnorm } else { 0.0 };
+            report.backward_error = omega;
             self.work_b = b;
             self.work_r = r;
             self.work_x = x;
+            self.work_t = t_abs;
         }
         let dt = t.elapsed().as_secs_f64();
         self.timings.solve += dt;
@@ -593,12 +743,24 @@ impl LinearSolver for SparseSolver {
         if rhs.iter().any(|v| !v.is_finite()) {
             return Err(LinearSolveError::NonFinite);
         }
+        if self.max_refinement > 0 && !(report.backward_error <= self.accuracy_tolerance) {
+            tracing::warn!(
+                solver = self.kind_name(),
+                backward_error = report.backward_error,
+                "inaccurate solve"
+            );
+            return Err(LinearSolveError::Inaccurate {
+                backward_error: report.backward_error,
+                tolerance: self.accuracy_tolerance,
+            });
+        }
         tracing::debug!(
             solver = self.kind_name(),
             n,
             seconds = dt,
             refinement_steps = report.refinement_steps,
             relative_residual = report.relative_residual,
+            backward_error = report.backward_error,
             "solve"
         );
         Ok(())
@@ -856,6 +1018,120 @@ mod tests {
             assert!(rel_residual(&a, &x, &b) < 1e-12);
             assert_eq!(s.timings().n_symbolic, 1);
             assert_eq!(s.timings().n_numeric, 2);
+        }
+    }
+
+    /// Taylor–Hood (P2–P1) Stokes `[μK 0 Bxᵀ; 0 μK Byᵀ; Bx By 0]` on a square of
+    /// side `len` (lid-driven: u = (U, 0) on top, 0 elsewhere), one pressure
+    /// pinned to `p_pin` by symmetric elimination (diagonal kept at 1).
+    fn taylor_hood(nx: usize, len: f64, mu: f64, p_pin: f64) -> (CscMatrix, Vec<f64>, Vec<i8>) {
+        use crate::element::P2Element;
+        let mut mesh = crate::scalar::test_mesh::unit_square(nx);
+        mesh.nodes
+            .iter_mut()
+            .for_each(|x| *x = [x[0] * len, x[1] * len]);
+        let (n, nv) = (mesh.n_nodes(), mesh.n_vertices);
+        let cliques: Vec<Vec<usize>> = mesh
+            .elements
+            .iter()
+            .map(|c| {
+                let mut d: Vec<usize> = c.to_vec();
+                d.extend(c.iter().map(|k| n + k));
+                d.extend(c[..3].iter().map(|k| 2 * n + k));
+                d
+            })
+            .collect();
+        let pat = Arc::new(SparsityPattern::from_cliques(
+            2 * n + nv,
+            cliques.iter().map(|c| c.as_slice()),
+        ));
+        let sc = pat.scatter_map(cliques.iter().map(|c| c.as_slice()));
+        let mut a = CscMatrix::zeros(pat);
+        let mut el = P2Element::new(2);
+        let mut local = [0.0; 225];
+        for e in 0..mesh.n_elements() {
+            el.reinit(&mesh.element_coords(e));
+            local.iter_mut().for_each(|v| *v = 0.0);
+            for q in 0..el.n_q() {
+                let w = el.jxw[q];
+                for i in 0..6 {
+                    for j in 0..6 {
+                        let k = mu
+                            * w
+                            * (el.dn[q][i][0] * el.dn[q][j][0] + el.dn[q][i][1] * el.dn[q][j][1]);
+                        local[i * 15 + j] += k;
+                        local[(6 + i) * 15 + 6 + j] += k;
+                    }
+                    for p in 0..3 {
+                        let bx = -w * el.l[q][p] * el.dn[q][i][0];
+                        let by = -w * el.l[q][p] * el.dn[q][i][1];
+                        local[(12 + p) * 15 + i] += bx;
+                        local[i * 15 + 12 + p] += bx;
+                        local[(12 + p) * 15 + 6 + i] += by;
+                        local[(6 + i) * 15 + 12 + p] += by;
+                    }
+                }
+            }
+            a.add_local(&sc, e, &local);
+        }
+        let nt = a.n();
+        let mut fixed = vec![false; nt];
+        let mut g = vec![0.0; nt];
+        for b in &mesh.boundary {
+            for &k in &b.nodes {
+                fixed[k] = true;
+                fixed[n + k] = true;
+                if mesh.nodes[k][1] > 0.999 * len {
+                    g[k] = 1e-4;
+                }
+            }
+        }
+        fixed[2 * n] = true;
+        g[2 * n] = p_pin;
+        let mut rhs = vec![0.0; nt];
+        a.apply_dirichlet(&fixed, &g, &mut rhs);
+        let mut signs = vec![1i8; 2 * n];
+        signs.extend(std::iter::repeat(-1i8).take(nv));
+        (a, rhs, signs)
+    }
+
+    /// Real Taylor–Hood saddle points, in nondimensional and in SI-like scaling
+    /// (μ = 1e-3 Pa·s, 10 µm box), with a pinned pressure of nonzero value: the
+    /// signed LDLᵀ answer matches LU to 1e-12 relative residual.
+    #[test]
+    fn signed_ldlt_on_taylor_hood_stokes_with_pinned_pressure() {
+        for (nx, len, mu, p_pin) in [
+            (12, 1.0, 1.0, 0.7),
+            (24, 1e-5, 1e-3, 3.0),
+            (40, 1.0, 1.0, -2.0),
+        ] {
+            let (a, b, signs) = taylor_hood(nx, len, mu, p_pin);
+            let signs_split = |_: &CscMatrix| signs.iter().position(|&v| v < 0).unwrap();
+            let mut s = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential);
+            s.factorize(&a).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&a, &mut x).unwrap();
+            let rr = rel_residual(&a, &x, &b);
+            assert!(
+                rr < 1e-12,
+                "nx={nx} len={len}: residual {rr:e}, {:?}",
+                s.last_solve_report()
+            );
+            let mut lu = SparseSolver::lu(Parallelism::Sequential);
+            lu.factorize(&a).unwrap();
+            let mut y = b.clone();
+            lu.solve_in_place(&a, &mut y).unwrap();
+            assert!(s.last_solve_report().backward_error < 1e-14);
+            // Velocity and pressure blocks compared on their own scales.
+            let nu = signs_split(&a);
+            for (lo, hi) in [(0, nu), (nu, a.n())] {
+                let diff = (lo..hi).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+                let scale = (lo..hi).map(|i| y[i].abs()).fold(0.0, f64::max);
+                assert!(
+                    diff < 1e-9 * scale,
+                    "nx={nx} block {lo}..{hi}: LDLᵀ vs LU {diff:e} (scale {scale:e})"
+                );
+            }
         }
     }
 }
