@@ -171,6 +171,22 @@ fn run(resolution: f64) {
     }
     let coords = motion.coords().to_vec();
 
+    // --- forced remeshes (generation + transfer + refactorisation) ---
+    let mut remesh_motion = MeshMotion::with_kernel_remesher(
+        mesh.clone(),
+        iface.clone(),
+        fem_kernel::meshgen::channel::MeshSizing::from_resolution(resolution, 1e-6),
+        MeshMotionParams::default(),
+    )
+    .expect("mesh motion with remesher");
+    let mut t_remesh = Vec::new();
+    for _ in 0..3 {
+        let up = remesh_motion
+            .update_and_remesh(&x_iface, dt)
+            .expect("remesh");
+        t_remesh.push(up.timings.remesh);
+    }
+
     // --- Stokes on the same (moved) mesh ---
     let stokes = Stokes::new(&mesh);
     let mut a = CscMatrix::zeros(stokes.pattern.clone());
@@ -227,5 +243,9 @@ fn run(resolution: f64) {
     println!(
         "| ratio update / Stokes factor+solve only | {:.1} % |",
         100.0 * u / (fac + sol)
+    );
+    println!(
+        "| one remesh (mesher + transfer + extension refactorisation) | {:.2} |",
+        1e3 * median(t_remesh)
     );
 }
