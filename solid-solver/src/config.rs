@@ -172,6 +172,10 @@ pub struct NewtonSettings {
     pub abs_tol: f64,
     /// Backtracking halvings allowed per iteration.
     pub max_line_search: usize,
+    /// Line-search acceptance: ≤ 1 requires a decrease of the residual norm;
+    /// > 1 accepts any admissible step that grows it by less than this factor
+    /// (slender bodies under large rotation need ~1e4, see [`crate::hyperelastic`]).
+    pub max_residual_growth: f64,
 }
 
 impl Default for NewtonSettings {
@@ -180,7 +184,8 @@ impl Default for NewtonSettings {
             max_iterations: 30,
             rel_tol: 1e-10,
             abs_tol: 1e-13,
-            max_line_search: 8,
+            max_line_search: 12,
+            max_residual_growth: 1.0,
         }
     }
 }

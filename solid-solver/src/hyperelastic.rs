@@ -108,6 +108,7 @@ pub struct HyperelasticSolid {
     scatter: ScatterMap,
     matrix: CscMatrix,
     linear: SparseSolver,
+    lu_fallback: SparseSolver,
     using_lu: bool,
     fixed: Vec<bool>,
     dead_load: Vec<f64>,
@@ -280,6 +281,7 @@ impl HyperelasticSolid {
             scatter,
             matrix,
             linear,
+            lu_fallback: SparseSolver::lu(Parallelism::Sequential),
             using_lu: false,
             fixed,
             dead_load: vec![0.0; n_u],
@@ -617,23 +619,28 @@ impl HyperelasticSolid {
         }
         self.matrix.apply_dirichlet(&self.fixed, &zeros, rhs);
         let t0 = Instant::now();
-        if let Err(e) = self.linear.factorize(&self.matrix) {
-            if self.mixed || self.using_lu {
-                return Err(SolidError::LinearSolve(e.to_string()));
+        let mut use_lu = self.using_lu;
+        if !use_lu {
+            if let Err(e) = self.linear.factorize(&self.matrix) {
+                // An indefinite tangent the sign-regularised LDLᵀ cannot pivot
+                // (e.g. SVK under strong compression, or a far Newton iterate of
+                // the saddle system): fall back to LU for this iteration.
+                info!(error = %e, "solid: LDLᵀ failed, factorising this tangent with LU");
+                use_lu = true;
             }
-            // An indefinite displacement tangent (e.g. SVK under strong compression):
-            // switch to LU for the rest of the run.
-            info!(error = %e, "solid: LDLᵀ failed on the displacement tangent, switching to LU");
-            self.linear = SparseSolver::lu(Parallelism::Sequential);
-            self.using_lu = true;
-            self.linear
+        }
+        if use_lu {
+            self.lu_fallback
                 .factorize(&self.matrix)
                 .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
         }
         let t1 = Instant::now();
-        self.linear
-            .solve_in_place(&self.matrix, rhs)
-            .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
+        if use_lu {
+            self.lu_fallback.solve_in_place(&self.matrix, rhs)
+        } else {
+            self.linear.solve_in_place(&self.matrix, rhs)
+        }
+        .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
         let t2 = Instant::now();
         self.stats.factor_seconds += (t1 - t0).as_secs_f64();
         self.stats.solve_seconds += (t2 - t1).as_secs_f64();
@@ -799,8 +806,17 @@ impl HyperelasticSolid {
             let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
             self.factor_and_solve(&mut delta)?;
             it += 1;
-            // Backtracking line search on |r|.
-            let mut alpha = 1.0;
+            // Backtracking line search (halving): the step is cut while it
+            // inverts an element (det F ≤ 0), produces a non-finite residual, or
+            // fails the decrease test `|r(α)| ≤ (1 − 10⁻⁴α)|r|` (default,
+            // `max_residual_growth ≤ 1`) / `|r(α)| ≤ max_residual_growth·|r|`
+            // (> 1). A growth allowance is needed on slender bodies under large
+            // rotation (Turek–Hron CSM): their full Newton step from the
+            // reference state raises |r| by ~10⁴ and then converges
+            // quadratically, while a decrease test stalls at α ≈ 0.03 (measured).
+            // If no step passes, the smallest admissible one is taken.
+            let growth = settings.max_residual_growth;
+            let mut alpha: f64 = 1.0;
             let mut accepted = None;
             let mut fallback = None;
             for _ in 0..=settings.max_line_search {
@@ -811,7 +827,12 @@ impl HyperelasticSolid {
                 let (rt, mj) = eval(self, &ut, &pt);
                 let rtn = self.norm_free(&rt);
                 if mj > 0.0 && rtn.is_finite() {
-                    if rtn <= (1.0 - 1e-4 * alpha) * rn {
+                    let bound = if growth > 1.0 {
+                        growth * rn
+                    } else {
+                        (1.0 - 1e-4 * alpha) * rn
+                    };
+                    if rtn <= bound {
                         accepted = Some((ut, pt, rt, rtn, alpha));
                         break;
                     }
@@ -819,8 +840,6 @@ impl HyperelasticSolid {
                 }
                 alpha *= 0.5;
             }
-            // No sufficient decrease: take the smallest admissible step (Newton may
-            // still recover; the iteration limit bounds the cost).
             let accepted = accepted.or(fallback);
             let Some((ut, pt, rt, rtn, alpha)) = accepted else {
                 return Err(SolidError::Inverted(format!(
