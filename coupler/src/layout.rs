@@ -126,7 +126,10 @@ pub enum RelativeTo {
     Value,
     /// `‖H(x)_b − x_b,previous window‖`: the change over the window. Stays meaningful for
     /// accumulated quantities such as displacement (our default for displacement blocks).
-    WindowIncrement,
+        WindowIncrement,
+    /// The largest `‖H(x)_b‖` seen so far in the run: for quantities that may pass through
+    /// zero (a free particle at terminal velocity feels near-zero net nodal forces).
+    RunningMax,
 }
 
 impl ConvergenceCriterion {
@@ -137,6 +140,11 @@ impl ConvergenceCriterion {
             absolute: 0.0,
             relative_to: RelativeTo::Value,
         }
+    }
+
+        /// Relative limit against the largest value seen in the run.
+    pub fn relative_running_max(limit: f64) -> Self {
+        Self { relative: limit, absolute: 0.0, relative_to: RelativeTo::RunningMax }
     }
 
     /// Relative limit against the window increment.

@@ -91,11 +91,14 @@ pub trait SolidParticipant: Send {
     fn interface_len(&self) -> usize;
     /// Reference coordinates of the interface nodes, m, flat.
     fn reference_interface_coords(&self) -> Vec<f64>;
-    /// `∂v_Γ/∂w_Γ` of the time integrator, 1/s: how the end-of-window interface velocity
-    /// changes with the end-of-window displacement at fixed history (BDF1: 1/dt, BDF2:
-    /// 1.5/dt, trapezoidal Newmark: 2/dt). The coupler uses it to give the fluid a velocity
-    /// consistent with an accelerated displacement iterate; it does not change the fixed point.
-    fn velocity_per_displacement(&self, dt: f64) -> f64;
+    /// The end-of-window interface velocity (m/s, flat) that the solid's time integrator
+    /// assigns to the end-of-window interface displacement `interface_displacement` (m), given
+    /// the state saved at the window start: BDF1 `(w − w_n)/dt`, BDF2
+    /// `(3w − 4w_n + w_{n−1})/(2dt)`, Newmark `γ/(β dt)(w − w_n) + (1 − γ/β) v_n + dt (1 − γ/(2β)) a_n`.
+    /// The coupler calls it at every iteration so that the fluid sees a velocity consistent
+    /// with the (accelerated) displacement iterate; at the fixed point it equals the velocity
+    /// the solid returns from `solve`. Must not change the participant's state.
+    fn interface_velocity(&self, dt: f64, interface_displacement: &[f64]) -> Result<Vec<f64>, ParticipantError>;
     /// Start of a window: save the state.
     fn begin_window(&mut self, time: f64, dt: f64) -> Result<(), ParticipantError>;
     /// Return to the saved state.

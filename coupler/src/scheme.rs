@@ -7,10 +7,10 @@
 //!   variable = `[displacement | force]`, each block scaled by the acceleration's preconditioner.
 //! - **explicit**: one fluid pass with the extrapolated motion, one solid pass; no iteration.
 //!
-//! The fluid needs a velocity with each displacement iterate `d`: the coupler gives it
-//! `v(d) = ṽ + κ (d − d̃)` where `(d̃, ṽ)` is the solid's latest output and `κ = ∂v/∂w` of its
-//! time integrator ([`crate::SolidParticipant::velocity_per_displacement`]); at the fixed point
-//! `v = ṽ` exactly, κ only affects the convergence rate.
+//! The fluid needs a velocity with each displacement iterate `d`: the coupler asks the solid
+//! for the velocity its time integrator assigns to `d`
+//! ([`crate::SolidParticipant::interface_velocity`]), so that an accelerated displacement and
+//! the velocity the fluid sees stay consistent (at the fixed point it is the solid's velocity).
 //!
 //! Initial guess per window by extrapolation of the accepted windows (order 0: last value;
 //! order 1: linear in time with the dt ratio). Not converging within `max_iterations` is a
@@ -62,7 +62,8 @@ pub struct CouplingConfig {
     /// Criterion on the displacement residual (m). Default: relative 1e-6 of the window
     /// increment, absolute 1e-15 m.
     pub displacement_convergence: ConvergenceCriterion,
-    /// Criterion on the force residual (N/m), parallel-implicit only. Default relative 1e-6.
+    /// Criterion on the force residual (N/m), parallel-implicit only. Default relative 1e-6 of
+    /// the largest force norm of the run, absolute 1e-18 N/m.
     pub force_convergence: ConvergenceCriterion,
     /// Extrapolation order of the initial guess (0 or 1).
     pub extrapolation_order: usize,
@@ -77,7 +78,7 @@ impl Default for CouplingConfig {
             max_iterations: 50,
             min_iterations: 1,
             displacement_convergence: ConvergenceCriterion::relative_increment(1e-6).with_absolute(1e-15),
-            force_convergence: ConvergenceCriterion::relative(1e-6).with_absolute(1e-18),
+            force_convergence: ConvergenceCriterion::relative_running_max(1e-6).with_absolute(1e-18),
             extrapolation_order: 1,
             geometry: GeometryCoupling::Implicit,
         }
@@ -197,8 +198,6 @@ pub struct CouplerCheckpoint {
     pub time: f64,
     /// Accepted interface states, newest last, with the dt that produced each (s).
     pub history: Vec<(f64, InterfaceState)>,
-    /// `∂v/∂w` last reported by the solid, 1/s.
-    pub velocity_per_displacement: f64,
     /// Name of the acceleration that wrote `acceleration_state`.
     pub acceleration: String,
     /// The acceleration's serialised state (quasi-Newton history included).
@@ -233,7 +232,7 @@ pub struct Coupler {
     window: u64,
     /// Accepted states (dt, state), newest last; at most 3 kept.
     history: VecDeque<(f64, InterfaceState)>,
-    kappa: f64,
+    running_max: Vec<f64>,
     last_report: Option<WindowReport>,
 }
 
@@ -252,13 +251,16 @@ fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool),
     }
 }
 
-fn expect_motion(r: Reply) -> Result<(InterfaceMotion, f64, f64), CouplingError> {
+fn expect_velocity(r: Reply, n: usize) -> Result<Vec<f64>, CouplingError> {
     match r {
-        Reply::Motion {
-            motion,
-            velocity_per_displacement,
-            seconds,
-        } => Ok((motion, velocity_per_displacement, seconds)),
+        Reply::Velocity { velocity } if velocity.len() == n => Ok(velocity),
+        other => Err(CouplingError::Transport(format!("solid: expected an interface velocity of length {n}, got {other:?}"))),
+    }
+}
+
+fn expect_motion(r: Reply) -> Result<(InterfaceMotion, f64), CouplingError> {
+    match r {
+        Reply::Motion { motion, seconds } => Ok((motion, seconds)),
         other => Err(CouplingError::Transport(format!(
             "solid: expected motion, got {other:?}"
         ))),
@@ -344,7 +346,7 @@ impl Coupler {
             time: 0.0,
             window: 0,
             history,
-            kappa: 0.0,
+            running_max: vec![0.0; 2],
             last_report: None,
         })
     }
@@ -405,7 +407,6 @@ impl Coupler {
             window: self.window,
             time: self.time,
             history: self.history.iter().cloned().collect(),
-            velocity_per_displacement: self.kappa,
             acceleration: self.acceleration.name().to_string(),
             acceleration_state: self.acceleration.checkpoint(),
         }
@@ -429,7 +430,6 @@ impl Coupler {
         self.window = c.window;
         self.time = c.time;
         self.history = c.history.iter().cloned().collect();
-        self.kappa = c.velocity_per_displacement;
         Ok(())
     }
 
@@ -518,7 +518,7 @@ impl Coupler {
             self.config.geometry == GeometryCoupling::Implicit || self.config.scheme == SchemeKind::Explicit;
         let parallel = self.config.scheme == SchemeKind::ParallelImplicit;
 
-        // Fixed-point iterate x and the anchor of the velocity map v(d) = v_a + κ (d − d_a).
+        // Fixed-point iterate x.
         let mut x: Vec<f64> = if parallel {
             prediction
                 .displacement
@@ -529,9 +529,6 @@ impl Coupler {
         } else {
             prediction.displacement.clone()
         };
-        let mut anchor_d = prediction.displacement.clone();
-        let mut anchor_v = prediction.velocity.clone();
-        let mut kappa = 0.0; // until the solid answered in this window, use the prediction's velocity
         let mut x_next = vec![0.0; x.len()];
         let max_it = if self.config.scheme == SchemeKind::Explicit {
             1
@@ -547,7 +544,14 @@ impl Coupler {
                 }
             }
             let d = &x[..n];
-            let velocity: Vec<f64> = (0..n).map(|i| anchor_v[i] + kappa * (d[i] - anchor_d[i])).collect();
+            let velocity = match self
+                .solid
+                .call(Request::SolidVelocity { dt, displacement: d.to_vec() })
+                .and_then(|r| expect_velocity(r, n))
+            {
+                Ok(v) => v,
+                Err(e) => return Err(self.fail_window(e)),
+            };
             let fluid_req = Request::FluidIteration {
                 dt,
                 move_mesh: move_each_iteration,
@@ -565,13 +569,12 @@ impl Coupler {
                     let fr = self.fluid.collect();
                     let sr = self.solid.collect();
                     let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
-                    let (motion, k, s) = expect_motion(sr?)?;
+                    let (motion, s) = expect_motion(sr?)?;
                     report.seconds.mesh += m;
                     report.seconds.electric += e;
                     report.seconds.fluid += fl;
                     report.seconds.solid += s;
                     report.remeshed |= rm;
-                    kappa = k;
                     Ok((forces, motion))
                 } else {
                     // Gauss–Seidel: fluid, then solid with the fluid's forces.
@@ -587,12 +590,11 @@ impl Coupler {
                             what: format!("fluid forces (length {}, expected {n})", forces.len()),
                         });
                     }
-                    let (motion, k, s) = expect_motion(self.solid.call(Request::SolidIteration {
+                    let (motion, s) = expect_motion(self.solid.call(Request::SolidIteration {
                         dt,
                         forces: forces.clone(),
                     })?)?;
                     report.seconds.solid += s;
-                    kappa = k;
                     Ok((forces, motion))
                 }
             })();
@@ -609,8 +611,6 @@ impl Coupler {
                 };
                 return Err(self.fail_window(e));
             }
-            anchor_d.clone_from(&motion.displacement);
-            anchor_v.clone_from(&motion.velocity);
             let x_tilde: Vec<f64> = if parallel {
                 motion.displacement.iter().chain(&forces).copied().collect()
             } else {
@@ -627,8 +627,11 @@ impl Coupler {
                     _ => self.config.displacement_convergence,
                 };
                 let range = self.layout.range(b);
+                let value_norm = norm(&x_tilde[range.clone()]);
+                self.running_max[b] = self.running_max[b].max(value_norm);
                 let reference = match crit.relative_to {
-                    RelativeTo::Value => norm(&x_tilde[range.clone()]),
+                    RelativeTo::Value => value_norm,
+                    RelativeTo::RunningMax => self.running_max[b],
                     RelativeTo::WindowIncrement => {
                         let base = match block.kind {
                             BlockKind::Force => &accepted.forces,
@@ -656,7 +659,6 @@ impl Coupler {
                     return Err(self.fail_window(e));
                 }
                 self.acceleration.converged_window();
-                self.kappa = kappa;
                 let state = InterfaceState {
                     displacement: motion.displacement,
                     velocity: motion.velocity,
@@ -705,6 +707,20 @@ impl Coupler {
             residual_norms: last_norms,
         };
         Err(self.fail_window(e))
+    }
+
+    /// Changes the iteration cap (e.g. before retrying a failed window).
+    pub fn set_max_iterations(&mut self, max_iterations: usize) -> Result<(), CouplingError> {
+        if max_iterations == 0 {
+            return Err(CouplingError::Config("`max_iterations` must be at least 1".into()));
+        }
+        self.config.max_iterations = max_iterations;
+        Ok(())
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CouplingConfig {
+        &self.config
     }
 
     /// Stops both participants.

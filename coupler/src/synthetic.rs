@@ -405,8 +405,11 @@ impl SolidParticipant for SyntheticSolid {
     fn reference_interface_coords(&self) -> Vec<f64> {
         self.model.coords.clone()
     }
-    fn velocity_per_displacement(&self, dt: f64) -> f64 {
-        1.0 / dt
+        fn interface_velocity(&self, dt: f64, d: &[f64]) -> Result<Vec<f64>, ParticipantError> {
+        if d.len() != self.model.dim() {
+            return Err(ParticipantError(format!("interface displacement has {} entries, expected {}", d.len(), self.model.dim())));
+        }
+        Ok(d.iter().zip(&self.w_n).map(|(a, b)| (a - b) / dt).collect())
     }
     fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
         self.last = None;

@@ -1,0 +1,180 @@
+//! Coupled runs of the synthetic free-floating-body Dirichlet–Neumann model
+//! (`coupler::synthetic`, DESIGN.md §7): seed capsule mass 2.3e-8 kg/m, drag 1e-2 N s/m²,
+//! G0 = 25 Pa, electrophoretic slip 354 µm/s. Reference: the monolithic BDF1 step of the same
+//! linear model (`FreeFloatingModel::monolithic_step`); the coupled solution must match it to
+//! the coupling tolerance.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use coupler::acceleration::{
+    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, RigidModeCorrection,
+    RigidModeCorrectionConfig,
+};
+use coupler::linalg::norm;
+use coupler::scheme::{Coupler, CouplingConfig, GeometryCoupling, SchemeKind};
+use coupler::synthetic::{FreeFloatingModel, FreeFloatingParams, SyntheticFluid, SyntheticSolid};
+use coupler::transport::ParticipantLink;
+use coupler::CouplingError;
+
+fn model() -> Arc<FreeFloatingModel> {
+    Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(32)))
+}
+
+fn coupler_with(m: &Arc<FreeFloatingModel>, scheme: SchemeKind, acc: Box<dyn Acceleration>, threaded: bool) -> Coupler {
+    let config = CouplingConfig { scheme, max_iterations: 60, ..Default::default() };
+    let (f, s) = if threaded {
+        (ParticipantLink::spawn_fluid(SyntheticFluid::new(m.clone())), ParticipantLink::spawn_solid(SyntheticSolid::new(m.clone())))
+    } else {
+        (ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())), ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())))
+    };
+    Coupler::new(config, f, s, acc).expect("valid coupler")
+}
+
+/// Runs `windows` windows; returns iterations per window (Err on the first failure).
+fn run(c: &mut Coupler, dt: f64, windows: usize) -> Result<Vec<usize>, CouplingError> {
+    (0..windows).map(|_| c.advance(dt).map(|r| r.iterations)).collect()
+}
+
+/// Monolithic reference trajectory: displacement after `windows` steps.
+fn monolithic(m: &FreeFloatingModel, dt: f64, windows: usize) -> Vec<f64> {
+    let mut w = vec![0.0; m.dim()];
+    let mut v = vec![0.0; m.dim()];
+    for _ in 0..windows {
+        let wn = m.monolithic_step(dt, &w, &v);
+        v = wn.iter().zip(&w).map(|(a, b)| (a - b) / dt).collect();
+        w = wn;
+    }
+    w
+}
+
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    norm(&d) / norm(b)
+}
+
+#[test]
+fn plain_dn_gains_match_design_estimates() {
+    // DESIGN.md §7: rigid modes ≈ dt R/M ≈ 43 at 0.1 ms; first bending mode ≈ C/(dt K) ≈ 2.
+    let m = model();
+    let g = m.modal_gains(1e-4);
+    assert!((g[0] - 1e-2 * 1e-4 / 2.3e-8).abs() < 0.5, "translation gain {}", g[0]);
+    let max_def = g[3..].iter().cloned().fold(0.0, f64::max);
+    assert!(max_def > 1.0 && max_def < 3.0, "largest deformation gain {max_def}");
+}
+
+#[test]
+fn iqn_ils_converges_every_window_and_matches_monolithic() {
+    let m = model();
+    let dt = 1e-4;
+    let mut c = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
+    let its = run(&mut c, dt, 20).expect("IQN-ILS must converge every window");
+    println!("IQN-ILS iterations per window: {its:?}");
+    let reference = monolithic(&m, dt, 20);
+    // Coupling tolerance 1e-6 of the window increment, accumulated over 20 windows.
+    assert!(rel_diff(&c.state().displacement, &reference) < 1e-5);
+    // Reuse: after the first windows the learned rigid modes make windows cheap.
+    let late: f64 = its[10..].iter().sum::<usize>() as f64 / 10.0;
+    assert!(late < its[0] as f64, "reuse must cut iterations: first {} late mean {late}", its[0]);
+    // The particle moves at roughly the slip velocity (drag-dominated): sanity of the model.
+    let mean_x: f64 = c.state().displacement.iter().step_by(2).sum::<f64>() / 32.0;
+    let u = mean_x / (20.0 * dt);
+    assert!(u > 0.5 * 3.54e-4 && u < 1.01 * 3.54e-4, "mean velocity {u}");
+}
+
+#[test]
+fn constant_relaxation_fails_and_reports_not_converged() {
+    let m = model();
+    let mut c = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(ConstantRelaxation::new(0.5)), false);
+    match c.advance(1e-4) {
+        Err(CouplingError::NotConverged { iterations, .. }) => assert_eq!(iterations, 60),
+        Err(CouplingError::NonFinite { .. }) => {}
+        other => panic!("constant relaxation 0.5 with rigid gain 43 must fail, got {other:?}"),
+    }
+    assert_eq!(c.window(), 0, "a failed window is not advanced");
+    assert_eq!(c.time(), 0.0);
+}
+
+#[test]
+fn rigid_mode_correction_converges_where_plain_aitken_struggles() {
+    let m = model();
+    let dt = 1e-4;
+    let rm = RigidModeCorrection::new(RigidModeCorrectionConfig::default(), m.coords.clone());
+    let mut c = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(rm), false);
+    let its = run(&mut c, dt, 10).expect("rigid-mode correction must converge");
+    println!("rigid-mode correction iterations: {its:?}");
+    assert!(rel_diff(&c.state().displacement, &monolithic(&m, dt, 10)) < 1e-5);
+    let mut a = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(Aitken::new(AitkenConfig::default())), false);
+    let aitken = run(&mut a, dt, 10);
+    println!("Aitken: {aitken:?}");
+    if let Ok(ait) = aitken {
+        assert!(ait.iter().sum::<usize>() > its.iter().sum::<usize>(), "the deliberate rigid-mode treatment must beat Aitken");
+    }
+}
+
+#[test]
+fn serial_and_parallel_reach_the_same_fixed_point() {
+    let m = model();
+    let dt = 1e-4;
+    let mut serial = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
+    let mut parallel = coupler_with(&m, SchemeKind::ParallelImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
+    let mut s_its = run(&mut serial, dt, 1).unwrap();
+    // Force scale: the first window (the particle accelerates; later the net forces decay
+    // towards zero at terminal velocity, so a relative comparison would be meaningless).
+    let force_scale = norm(&serial.state().forces);
+    s_its.extend(run(&mut serial, dt, 7).unwrap());
+    let p_its = run(&mut parallel, dt, 8).unwrap();
+    println!("serial {s_its:?} parallel {p_its:?}");
+    let reference = monolithic(&m, dt, 8);
+    assert!(rel_diff(&serial.state().displacement, &reference) < 1e-5);
+    assert!(rel_diff(&parallel.state().displacement, &reference) < 1e-5);
+    assert!(rel_diff(&parallel.state().displacement, &serial.state().displacement) < 1e-5);
+    let df: Vec<f64> = parallel.state().forces.iter().zip(&serial.state().forces).map(|(a, b)| a - b).collect();
+    assert!(norm(&df) < 1e-4 * force_scale, "force difference {:e} vs scale {force_scale:e}", norm(&df));
+}
+
+#[test]
+fn geometry_coupling_calls_mesh_hook_per_iteration_or_per_window() {
+    let m = model();
+    for (geometry, per_iteration) in [(GeometryCoupling::Implicit, true), (GeometryCoupling::Lagged, false)] {
+        let fluid = SyntheticFluid::new(m.clone());
+        let counter = fluid.mesh_move_counter();
+        let config = CouplingConfig { geometry, ..Default::default() };
+        let mut c = Coupler::new(
+            config,
+            ParticipantLink::spawn_fluid(fluid),
+            ParticipantLink::spawn_solid(SyntheticSolid::new(m.clone())),
+            Box::new(IqnIls::new(IqnIlsConfig::default())),
+        )
+        .unwrap();
+        let its: usize = run(&mut c, 1e-4, 3).unwrap().iter().sum();
+        let calls = counter.load(Ordering::Relaxed);
+        if per_iteration {
+            assert_eq!(calls, its);
+        } else {
+            assert_eq!(calls, 3);
+        }
+    }
+}
+
+#[test]
+fn failed_window_restores_participants_and_can_be_retried() {
+    // A cap of 3 iterations cannot converge the first window (rigid gain 430 at dt = 1 ms):
+    // the caller sees NotConverged, the window is not advanced, and the participants are back
+    // at t = 0, so a retry (with a larger cap, or a smaller dt) gives the monolithic step from rest.
+    let m = model();
+    let config = CouplingConfig { max_iterations: 3, ..Default::default() };
+    let mut c = Coupler::new(
+        config,
+        ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
+        ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())),
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+    )
+    .unwrap();
+    assert!(matches!(c.advance(1e-3), Err(CouplingError::NotConverged { iterations: 3, .. })));
+    assert_eq!((c.window(), c.time()), (0, 0.0));
+    assert!(!c.last_report().unwrap().converged);
+    c.set_max_iterations(60).unwrap();
+    c.advance(5e-4).expect("retry with half the step");
+    assert!(rel_diff(&c.state().displacement, &monolithic(&m, 5e-4, 1)) < 1e-5);
+}
