@@ -18,13 +18,24 @@
 //! `load_checkpoint` replays those windows (deterministic: sequential solvers, serial order)
 //! and then verifies the replayed coupler interface history against the stored one bit for bit.
 
-use crate::runner::{self, CoupledStepper, FrameFiles, RunError, RunOptions, RunSummary, WindowFailure, WindowReport};
-use crate::scene::{AccelerationKind, CouplingSchemeKind, GeometryCoupling, ParticleShape, Scene, SolidIntegrator, SolidModel};
 use crate::effects::{Effect, EffectReport};
+use crate::runner::{
+    self, CoupledStepper, FrameFiles, RunError, RunOptions, RunSummary, WindowFailure, WindowReport,
+};
+use crate::scene::{
+    AccelerationKind, CouplingSchemeKind, GeometryCoupling, ParticleShape, Scene, SolidIntegrator,
+    SolidModel,
+};
 use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
-use coupler::{Coupler, CouplingConfig, ConvergenceCriterion, FluidParticipant, SchemeKind, SolidParticipant as CouplerSolid};
+use coupler::{
+    ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind,
+    SolidParticipant as CouplerSolid,
+};
 use fem_kernel::meshgen::{self, ChannelSpec, MeshSizing, ParticleSpec};
-use fluid_solver::{ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver, FluidSolverOptions, InflowProfile};
+use fluid_solver::{
+    ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
+    FluidParams, FluidSolver, FluidSolverOptions, InflowProfile,
+};
 use mesh_mover::{KernelRemesher, MeshMotion, MeshMotionParams, QualityPolicy, WindowMode};
 use serde::{Deserialize, Serialize};
 use solid_solver::{MaterialModel, SolidConfig, SolidParticipant, TimeIntegration};
@@ -60,19 +71,40 @@ pub struct FluidSide {
 
 impl FluidSide {
     fn move_to(&mut self, dt: f64, displacement: &[f64]) -> Result<bool, ParticipantError> {
-        let pos: Vec<[f64; 2]> = self.reference_interface.iter().zip(pairs(displacement)).map(|(x, d)| [x[0] + d[0], x[1] + d[1]]).collect();
-        let upd = self.motion.update(&pos, dt).map_err(|e| perr(format!("mesh motion: {e}")))?;
+        let pos: Vec<[f64; 2]> = self
+            .reference_interface
+            .iter()
+            .zip(pairs(displacement))
+            .map(|(x, d)| [x[0] + d[0], x[1] + d[1]])
+            .collect();
+        let upd = self
+            .motion
+            .update(&pos, dt)
+            .map_err(|e| perr(format!("mesh motion: {e}")))?;
         let mut remeshed = false;
         if let Some(rep) = &upd.remeshed {
-            let vel = rep.transfer.apply(&self.solver.velocity()).map_err(|e| perr(format!("remesh field transfer: {e}")))?;
+            let vel = rep
+                .transfer
+                .apply(&self.solver.velocity())
+                .map_err(|e| perr(format!("remesh field transfer: {e}")))?;
             let mut mesh = rep.mesh.clone();
             mesh.nodes.clone_from(&upd.coords);
-            self.solver.replace_mesh(mesh, rep.interface_nodes.clone(), &vel, None).map_err(|e| perr(format!("fluid after remesh: {e}")))?;
+            self.solver
+                .replace_mesh(mesh, rep.interface_nodes.clone(), &vel, None)
+                .map_err(|e| perr(format!("fluid after remesh: {e}")))?;
             self.remeshes += 1;
             remeshed = true;
-            tracing::info!(time = rep.time, old_min_angle = rep.old_quality.min_angle_deg, new_min_angle = rep.new_quality.min_angle_deg, elements = rep.new_elements, "fluid remeshed");
+            tracing::info!(
+                time = rep.time,
+                old_min_angle = rep.old_quality.min_angle_deg,
+                new_min_angle = rep.new_quality.min_angle_deg,
+                elements = rep.new_elements,
+                "fluid remeshed"
+            );
         }
-        self.solver.set_mesh_motion(&upd.coords, &upd.mesh_velocity).map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
+        self.solver
+            .set_mesh_motion(&upd.coords, &upd.mesh_velocity)
+            .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
         self.moved_this_window = true;
         Ok(remeshed)
     }
@@ -94,20 +126,36 @@ impl FluidParticipant for SharedFluid {
         // accepted state at every call. Nothing to undo.
         Ok(())
     }
-    fn move_mesh(&mut self, dt: f64, interface_displacement: &[f64]) -> Result<MeshMoveReport, ParticipantError> {
+    fn move_mesh(
+        &mut self,
+        dt: f64,
+        interface_displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError> {
         let remeshed = lock(&self.0).move_to(dt, interface_displacement)?;
         Ok(MeshMoveReport { remeshed })
     }
     fn solve_electric(&mut self) -> Result<(), ParticipantError> {
-        lock(&self.0).solver.solve_potential().map_err(|e| perr(format!("potential: {e}")))
+        lock(&self.0)
+            .solver
+            .solve_potential()
+            .map_err(|e| perr(format!("potential: {e}")))
     }
-    fn solve_flow(&mut self, dt: f64, motion: &CouplerMotion) -> Result<Vec<f64>, ParticipantError> {
+    fn solve_flow(
+        &mut self,
+        dt: f64,
+        motion: &CouplerMotion,
+    ) -> Result<Vec<f64>, ParticipantError> {
         let mut s = lock(&self.0);
         let v = pairs(&motion.velocity);
-        let f = s.solver.solve_flow(dt, &v).map_err(|e| perr(format!("flow: {e}")))?;
+        let f = s
+            .solver
+            .solve_flow(dt, &v)
+            .map_err(|e| perr(format!("flow: {e}")))?;
         let out = f.total_flat();
         if let Some(k) = out.iter().position(|x| !x.is_finite()) {
-            return Err(perr(format!("fluid interface force component {k} is not finite")));
+            return Err(perr(format!(
+                "fluid interface force component {k} is not finite"
+            )));
         }
         Ok(out)
     }
@@ -115,18 +163,66 @@ impl FluidParticipant for SharedFluid {
         let mut s = lock(&self.0);
         s.solver.accept_step();
         if s.moved_this_window {
-            s.motion.accept_step().map_err(|e| perr(format!("mesh motion accept: {e}")))?;
+            s.motion
+                .accept_step()
+                .map_err(|e| perr(format!("mesh motion accept: {e}")))?;
         }
         Ok(())
     }
 }
 
-/// The solid side: any particle model.
+/// The solid side: any particle model, plus the interface kinematics of its accepted state
+/// (flat, m, m/s, m/s²) that the coupler's `interface_velocity` needs.
 pub struct SolidSide {
     pub model: Box<dyn SolidParticipant>,
     /// Reference solid mesh (m), for output.
     pub mesh: fem_kernel::mesh::TriMesh,
     pub integrator: TimeIntegration,
+    w_n: Vec<f64>,
+    v_n: Vec<f64>,
+    a_n: Vec<f64>,
+    last: Option<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+impl SolidSide {
+    fn new(
+        model: Box<dyn SolidParticipant>,
+        mesh: fem_kernel::mesh::TriMesh,
+        integrator: TimeIntegration,
+    ) -> Self {
+        let n = 2 * model.interface_nodes().len();
+        SolidSide {
+            model,
+            mesh,
+            integrator,
+            w_n: vec![0.0; n],
+            v_n: vec![0.0; n],
+            a_n: vec![0.0; n],
+            last: None,
+        }
+    }
+
+    /// Newmark (β, γ) of the integrator (generalised-α uses the same update with its own β, γ).
+    fn beta_gamma(&self) -> Option<(f64, f64)> {
+        match self.integrator.coefficients() {
+            Ok(Some((_, _, beta, gamma))) => Some((beta, gamma)),
+            _ => None,
+        }
+    }
+
+    /// End-of-window interface velocity for displacement `w` (see the coupler's trait docs).
+    fn velocity_for(&self, dt: f64, w: &[f64]) -> Vec<f64> {
+        match self.beta_gamma() {
+            Some((b, g)) => (0..w.len())
+                .map(|i| {
+                    g / (b * dt) * (w[i] - self.w_n[i])
+                        + (1.0 - g / b) * self.v_n[i]
+                        + dt * (1.0 - g / (2.0 * b)) * self.a_n[i]
+                })
+                .collect(),
+            None => (0..w.len()).map(|i| (w[i] - self.w_n[i]) / dt).collect(),
+        }
+    }
 }
 
 /// Adapter: [`SolidSide`] as the coupler's solid participant.
@@ -139,26 +235,72 @@ impl CouplerSolid for SharedSolid {
     fn reference_interface_coords(&self) -> Vec<f64> {
         flat(&lock(&self.0).model.reference_interface_coords())
     }
-    fn velocity_per_displacement(&self, dt: f64) -> f64 {
-        match lock(&self.0).integrator.coefficients() {
-            Ok(Some((_, _, beta, gamma))) => gamma / (beta * dt),
-            _ => 1.0 / dt,
+    fn interface_velocity(
+        &self,
+        dt: f64,
+        interface_displacement: &[f64],
+    ) -> Result<Vec<f64>, ParticipantError> {
+        let s = lock(&self.0);
+        if interface_displacement.len() != s.w_n.len() {
+            return Err(perr(format!(
+                "interface_velocity: {} values, expected {}",
+                interface_displacement.len(),
+                s.w_n.len()
+            )));
         }
+        Ok(s.velocity_for(dt, interface_displacement))
     }
     fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
-        lock(&self.0).model.save_state();
+        let mut s = lock(&self.0);
+        s.model.save_state();
+        s.last = None;
         Ok(())
     }
     fn restore(&mut self) -> Result<(), ParticipantError> {
         lock(&self.0).model.restore_state();
         Ok(())
     }
-    fn solve(&mut self, dt: f64, interface_forces: &[f64]) -> Result<CouplerMotion, ParticipantError> {
-        let m = lock(&self.0).model.solve_step(dt, &pairs(interface_forces)).map_err(|e| perr(format!("solid: {e}")))?;
-        Ok(CouplerMotion { displacement: flat(&m.displacement), velocity: flat(&m.velocity) })
+    fn solve(
+        &mut self,
+        dt: f64,
+        interface_forces: &[f64],
+    ) -> Result<CouplerMotion, ParticipantError> {
+        let mut s = lock(&self.0);
+        let m = s
+            .model
+            .solve_step(dt, &pairs(interface_forces))
+            .map_err(|e| perr(format!("solid: {e}")))?;
+        let (w, v) = (flat(&m.displacement), flat(&m.velocity));
+        // The solver's internal a_n is fixed within the window: infer it from (w, v) where the
+        // Newmark velocity update depends on it, so `interface_velocity` matches `solve` exactly.
+        if let Some((b, g)) = s.beta_gamma() {
+            let c = dt * (1.0 - g / (2.0 * b));
+            if c.abs() > 1e-14 * dt {
+                for i in 0..w.len() {
+                    s.a_n[i] =
+                        (v[i] - g / (b * dt) * (w[i] - s.w_n[i]) - (1.0 - g / b) * s.v_n[i]) / c;
+                }
+            }
+        }
+        s.last = Some((dt, w.clone(), v.clone()));
+        Ok(CouplerMotion {
+            displacement: w,
+            velocity: v,
+        })
     }
     fn accept_window(&mut self) -> Result<(), ParticipantError> {
-        lock(&self.0).model.accept_step();
+        let mut s = lock(&self.0);
+        s.model.accept_step();
+        if let Some((dt, w, v)) = s.last.take() {
+            if let Some((b, _)) = s.beta_gamma() {
+                for i in 0..w.len() {
+                    s.a_n[i] = (w[i] - s.w_n[i] - dt * s.v_n[i]) / (b * dt * dt)
+                        - (1.0 / (2.0 * b) - 1.0) * s.a_n[i];
+                }
+            }
+            s.w_n = w;
+            s.v_n = v;
+        }
         Ok(())
     }
 }
@@ -176,17 +318,32 @@ pub struct Built {
 
 /// Mesh sizing of a scene.
 pub fn sizing(scene: &Scene) -> MeshSizing {
-    MeshSizing { h_interface: scene.particle_spacing(), h_far: scene.far_spacing().max(scene.particle_spacing()), growth: 0.15 }
+    MeshSizing {
+        h_interface: scene.particle_spacing(),
+        h_far: scene.far_spacing().max(scene.particle_spacing()),
+        growth: 0.15,
+    }
 }
 
 fn particle_spec(scene: &Scene) -> ParticleSpec {
     let p = &scene.particle;
     let shape = match p.shape {
-        ParticleShape::Capsule => meshgen::ParticleShape::Capsule { length: p.length.unwrap_or(0.0), radius: p.radius.unwrap_or(0.0) },
-        ParticleShape::Circle => meshgen::ParticleShape::Circle { radius: p.radius.unwrap_or(0.0) },
-        ParticleShape::Ellipse => meshgen::ParticleShape::Ellipse { semi_axes: p.semi_axes.unwrap_or([0.0, 0.0]) },
+        ParticleShape::Capsule => meshgen::ParticleShape::Capsule {
+            length: p.length.unwrap_or(0.0),
+            radius: p.radius.unwrap_or(0.0),
+        },
+        ParticleShape::Circle => meshgen::ParticleShape::Circle {
+            radius: p.radius.unwrap_or(0.0),
+        },
+        ParticleShape::Ellipse => meshgen::ParticleShape::Ellipse {
+            semi_axes: p.semi_axes.unwrap_or([0.0, 0.0]),
+        },
     };
-    ParticleSpec { shape, centre: p.centre, angle: p.angle_deg.to_radians() }
+    ParticleSpec {
+        shape,
+        centre: p.centre,
+        angle: p.angle_deg.to_radians(),
+    }
 }
 
 /// Fluid parameters of a scene (SI).
@@ -199,7 +356,11 @@ pub fn fluid_params(scene: &Scene) -> FluidParams {
         zeta_particle: scene.electrokinetics.zeta_particle,
         zeta_wall: scene.electrokinetics.zeta_wall,
         length_scale: scene.particle_radius(),
-        velocity_scale: if r.velocity_scale > 0.0 { r.velocity_scale } else { 1e-4 },
+        velocity_scale: if r.velocity_scale > 0.0 {
+            r.velocity_scale
+        } else {
+            1e-4
+        },
     }
 }
 
@@ -224,11 +385,26 @@ pub fn flow_bc(scene: &Scene) -> FlowBoundaryConditions {
     let mut bc = FlowBoundaryConditions::seed_channel();
     if fx.has(Effect::ShearFlow) {
         let u = scene.flow.wall_speed.unwrap_or(0.0);
-        bc = bc.with("wall_top", FluidBoundaryKind::MovingWall { velocity: [u, 0.0] }).with("wall_bottom", FluidBoundaryKind::MovingWall { velocity: [-u, 0.0] });
+        bc = bc
+            .with(
+                "wall_top",
+                FluidBoundaryKind::MovingWall { velocity: [u, 0.0] },
+            )
+            .with(
+                "wall_bottom",
+                FluidBoundaryKind::MovingWall {
+                    velocity: [-u, 0.0],
+                },
+            );
     }
     if fx.has(Effect::PressureFlow) {
         if let Some(u) = scene.flow.mean_inflow_velocity {
-            bc = bc.with("inlet", FluidBoundaryKind::Inflow(InflowProfile::Parabolic { max_velocity: 1.5 * u }));
+            bc = bc.with(
+                "inlet",
+                FluidBoundaryKind::Inflow(InflowProfile::Parabolic {
+                    max_velocity: 1.5 * u,
+                }),
+            );
         } else if let Some(dp) = scene.flow.pressure_drop {
             bc = bc.with("inlet", FluidBoundaryKind::NormalFlow { pressure: dp });
         }
@@ -241,15 +417,28 @@ fn solid_config(scene: &Scene) -> SolidConfig {
     let g = s.shear_modulus.unwrap_or(0.0);
     let material = match s.model {
         SolidModel::NeoHookean => MaterialModel::NeoHookean { shear_modulus: g },
-        SolidModel::NeoHookeanNearlyIncompressible => MaterialModel::NeoHookeanNearlyIncompressible { shear_modulus: g, bulk_modulus: s.bulk_modulus.unwrap_or(0.0) },
-        SolidModel::Svk => MaterialModel::StVenantKirchhoff { shear_modulus: g, poisson_ratio: s.poisson_ratio.unwrap_or(0.0) },
-        SolidModel::Linear => MaterialModel::LinearElastic { shear_modulus: g, poisson_ratio: s.poisson_ratio.unwrap_or(0.0) },
+        SolidModel::NeoHookeanNearlyIncompressible => {
+            MaterialModel::NeoHookeanNearlyIncompressible {
+                shear_modulus: g,
+                bulk_modulus: s.bulk_modulus.unwrap_or(0.0),
+            }
+        }
+        SolidModel::Svk => MaterialModel::StVenantKirchhoff {
+            shear_modulus: g,
+            poisson_ratio: s.poisson_ratio.unwrap_or(0.0),
+        },
+        SolidModel::Linear => MaterialModel::LinearElastic {
+            shear_modulus: g,
+            poisson_ratio: s.poisson_ratio.unwrap_or(0.0),
+        },
         SolidModel::Rigid => MaterialModel::Rigid,
     };
     let mut c = SolidConfig::free_particle(material, s.density);
     c.time_integration = match s.integrator {
         SolidIntegrator::Newmark => TimeIntegration::NewmarkAverageAcceleration,
-        SolidIntegrator::GeneralizedAlpha => TimeIntegration::GeneralizedAlpha { rho_inf: s.rho_infinity },
+        SolidIntegrator::GeneralizedAlpha => TimeIntegration::GeneralizedAlpha {
+            rho_inf: s.rho_infinity,
+        },
     };
     c
 }
@@ -259,7 +448,10 @@ fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Accelera
     let c = &scene.coupling;
     match c.acceleration {
         AccelerationKind::Constant => Box::new(ConstantRelaxation::new(c.initial_relaxation)),
-        AccelerationKind::Aitken => Box::new(Aitken::new(AitkenConfig { initial_relaxation: c.initial_relaxation, ..Default::default() })),
+        AccelerationKind::Aitken => Box::new(Aitken::new(AitkenConfig {
+            initial_relaxation: c.initial_relaxation,
+            ..Default::default()
+        })),
         AccelerationKind::IqnIls => Box::new(IqnIls::new(IqnIlsConfig {
             initial_relaxation: c.initial_relaxation,
             max_used_iterations: c.max_used_iterations,
@@ -267,8 +459,17 @@ fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Accelera
             filter_limit: c.filter_limit,
             ..Default::default()
         })),
-        AccelerationKind::IqnImvj => Box::new(IqnImvj::new(IqnImvjConfig { initial_relaxation: c.initial_relaxation, ..Default::default() })),
-        AccelerationKind::RigidModes => Box::new(RigidModeCorrection::new(RigidModeCorrectionConfig { initial_relaxation: c.initial_relaxation.max(0.1), ..Default::default() }, reference)),
+        AccelerationKind::IqnImvj => Box::new(IqnImvj::new(IqnImvjConfig {
+            initial_relaxation: c.initial_relaxation,
+            ..Default::default()
+        })),
+        AccelerationKind::RigidModes => Box::new(RigidModeCorrection::new(
+            RigidModeCorrectionConfig {
+                initial_relaxation: c.initial_relaxation.max(0.1),
+                ..Default::default()
+            },
+            reference,
+        )),
     }
 }
 
@@ -281,27 +482,71 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
     let channel = ChannelSpec::centred(scene.channel.length, scene.channel.height);
     let spec = particle_spec(scene);
     let sz = sizing(scene);
-    let meshes = meshgen::mesh_channel_with_particle(&channel, Some(&spec), &sz, scene.mesh.symmetric).map_err(|e| format!("mesh generation: {e}"))?;
-    let solid_mesh = meshes.solid.clone().ok_or("mesh generation returned no particle mesh")?;
+    let meshes =
+        meshgen::mesh_channel_with_particle(&channel, Some(&spec), &sz, scene.mesh.symmetric)
+            .map_err(|e| format!("mesh generation: {e}"))?;
+    let solid_mesh = meshes
+        .solid
+        .clone()
+        .ok_or("mesh generation returned no particle mesh")?;
     let iface = meshes.interface.clone();
-    let reference_interface: Vec<[f64; 2]> = iface.solid_nodes.iter().map(|&n| solid_mesh.nodes[n]).collect();
+    let reference_interface: Vec<[f64; 2]> = iface
+        .solid_nodes
+        .iter()
+        .map(|&n| solid_mesh.nodes[n])
+        .collect();
     let e_field = scene.field_strength();
     let fx = fluid_effects(scene);
-    let electric = if fx.needs_potential() { Some(ElectricBoundaryConditions::inlet_outlet(e_field * scene.channel.length)) } else { None };
+    let electric = if fx.needs_potential() {
+        Some(ElectricBoundaryConditions::inlet_outlet(
+            e_field * scene.channel.length,
+        ))
+    } else {
+        None
+    };
     let fluid_nodes = meshes.fluid.n_nodes();
-    let solver = FluidSolver::new(meshes.fluid.clone(), iface.fluid_nodes.clone(), fluid_params(scene), fx, flow_bc(scene), electric, FluidSolverOptions::default()).map_err(|e| format!("fluid solver: {e}"))?;
+    let solver = FluidSolver::new(
+        meshes.fluid.clone(),
+        iface.fluid_nodes.clone(),
+        fluid_params(scene),
+        fx,
+        flow_bc(scene),
+        electric,
+        FluidSolverOptions::default(),
+    )
+    .map_err(|e| format!("fluid solver: {e}"))?;
     let mparams = MeshMotionParams {
-        window: if scene.mesh.follow_particle { WindowMode::FollowParticle } else { WindowMode::Fixed },
-        quality: QualityPolicy { min_relative_det_j: scene.mesh.remesh_min_quality, ..Default::default() },
+        window: if scene.mesh.follow_particle {
+            WindowMode::FollowParticle
+        } else {
+            WindowMode::Fixed
+        },
+        quality: QualityPolicy {
+            min_relative_det_j: scene.mesh.remesh_min_quality,
+            ..Default::default()
+        },
         ..Default::default()
     };
-    let motion = MeshMotion::new(meshes.fluid, iface.fluid_nodes.clone(), mparams, Some(Box::new(KernelRemesher::new(sz)))).map_err(|e| format!("mesh motion: {e}"))?;
+    let motion = MeshMotion::new(
+        meshes.fluid,
+        iface.fluid_nodes.clone(),
+        mparams,
+        Some(Box::new(KernelRemesher::new(sz))),
+    )
+    .map_err(|e| format!("mesh motion: {e}"))?;
     let sc = solid_config(scene);
     let integrator = sc.time_integration;
     let solid_nodes = solid_mesh.n_nodes();
-    let model = solid_solver::build_solid(solid_mesh.clone(), iface.solid_nodes.clone(), sc).map_err(|e| format!("solid: {e}"))?;
-    let fluid = Arc::new(Mutex::new(FluidSide { solver, motion, reference_interface: reference_interface.clone(), moved_this_window: false, remeshes: 0 }));
-    let solid = Arc::new(Mutex::new(SolidSide { model, integrator, mesh: solid_mesh }));
+    let model = solid_solver::build_solid(solid_mesh.clone(), iface.solid_nodes.clone(), sc)
+        .map_err(|e| format!("solid: {e}"))?;
+    let fluid = Arc::new(Mutex::new(FluidSide {
+        solver,
+        motion,
+        reference_interface: reference_interface.clone(),
+        moved_this_window: false,
+        remeshes: 0,
+    }));
+    let solid = Arc::new(Mutex::new(SolidSide::new(model, solid_mesh, integrator)));
     let c = &scene.coupling;
     let config = CouplingConfig {
         scheme: match c.scheme {
@@ -310,7 +555,8 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
             CouplingSchemeKind::Explicit => SchemeKind::Explicit,
         },
         max_iterations: c.max_iterations,
-        displacement_convergence: ConvergenceCriterion::relative_increment(c.relative_tolerance).with_absolute(c.absolute_tolerance),
+        displacement_convergence: ConvergenceCriterion::relative_increment(c.relative_tolerance)
+            .with_absolute(c.absolute_tolerance),
         geometry: match c.geometry {
             GeometryCoupling::Lagged => coupler::scheme::GeometryCoupling::Lagged,
             GeometryCoupling::Implicit => coupler::scheme::GeometryCoupling::Implicit,
@@ -321,7 +567,15 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
     let sl = coupler::transport::ParticipantLink::spawn_solid(SharedSolid(solid.clone()));
     let acc = acceleration(scene, flat(&reference_interface));
     let coupler = Coupler::new(config, fl, sl, acc).map_err(|e| format!("coupler: {e}"))?;
-    Ok(Built { fluid, solid, coupler, fluid_nodes, solid_nodes, interface_nodes: iface.fluid_nodes.len(), build_seconds: t0.elapsed().as_secs_f64() })
+    Ok(Built {
+        fluid,
+        solid,
+        coupler,
+        fluid_nodes,
+        solid_nodes,
+        interface_nodes: iface.fluid_nodes.len(),
+        build_seconds: t0.elapsed().as_secs_f64(),
+    })
 }
 
 #[derive(Serialize, Deserialize)]
@@ -341,7 +595,11 @@ pub struct FsiStepper {
 
 impl FsiStepper {
     pub fn new(scene: &Scene) -> Result<Self, String> {
-        Ok(FsiStepper { built: build(scene)?, steps: Vec::new(), vtu: scene.output.vtu })
+        Ok(FsiStepper {
+            built: build(scene)?,
+            steps: Vec::new(),
+            vtu: scene.output.vtu,
+        })
     }
 }
 
@@ -350,19 +608,37 @@ impl CoupledStepper for FsiStepper {
         match self.built.coupler.advance(dt) {
             Ok(r) => {
                 self.steps.push(dt);
-                let residual = r.relative_residuals.last().and_then(|v| v.first()).copied().unwrap_or(0.0);
+                let residual = r
+                    .relative_residuals
+                    .last()
+                    .and_then(|v| v.first())
+                    .copied()
+                    .unwrap_or(0.0);
                 let s = &r.seconds;
                 Ok(WindowReport {
                     iterations: r.iterations,
                     residual,
-                    residual_history: r.relative_residuals.iter().filter_map(|v| v.first().copied()).collect(),
+                    residual_history: r
+                        .relative_residuals
+                        .iter()
+                        .filter_map(|v| v.first().copied())
+                        .collect(),
                     qn_columns: r.columns_used.last().copied().unwrap_or(0),
                     qn_filtered: r.columns_filtered,
-                    stage_seconds: vec![("mesh".into(), s.mesh), ("electric".into(), s.electric), ("fluid".into(), s.fluid), ("solid".into(), s.solid), ("acceleration".into(), s.acceleration)],
+                    stage_seconds: vec![
+                        ("mesh".into(), s.mesh),
+                        ("electric".into(), s.electric),
+                        ("fluid".into(), s.fluid),
+                        ("solid".into(), s.solid),
+                        ("acceleration".into(), s.acceleration),
+                    ],
                     remeshed: r.remeshed,
                 })
             }
-            Err(e) => Err(WindowFailure { reason: e.to_string(), retry_with_smaller_step: true }),
+            Err(e) => Err(WindowFailure {
+                reason: e.to_string(),
+                retry_with_smaller_step: true,
+            }),
         }
     }
 
@@ -370,7 +646,12 @@ impl CoupledStepper for FsiStepper {
         let s = lock(&self.built.solid);
         let d = s.model.displacement();
         let nodes = s.model.interface_nodes().to_vec();
-        s.model.reference_interface_coords().iter().zip(&nodes).map(|(x, &n)| [x[0] + d[n][0], x[1] + d[n][1]]).collect()
+        s.model
+            .reference_interface_coords()
+            .iter()
+            .zip(&nodes)
+            .map(|(x, &n)| [x[0] + d[n][0], x[1] + d[n][1]])
+            .collect()
     }
 
     fn mean_velocity(&self) -> [f64; 2] {
@@ -378,24 +659,36 @@ impl CoupledStepper for FsiStepper {
     }
 
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
-        let ck = FsiCheckpoint { steps: self.steps.clone(), coupler: self.built.coupler.checkpoint().to_bytes() };
+        let ck = FsiCheckpoint {
+            steps: self.steps.clone(),
+            coupler: self.built.coupler.checkpoint().to_bytes(),
+        };
         bincode::serde::encode_to_vec(&ck, bincode::config::standard()).map_err(|e| e.to_string())
     }
 
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let (ck, _): (FsiCheckpoint, usize) = bincode::serde::decode_from_slice(bytes, bincode::config::standard()).map_err(|e| format!("checkpoint: {e}"))?;
+        let (ck, _): (FsiCheckpoint, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+                .map_err(|e| format!("checkpoint: {e}"))?;
         let t0 = Instant::now();
         let mut t = 0.0;
         for (k, &dt) in ck.steps.iter().enumerate() {
-            self.step_window(t, dt).map_err(|f| format!("replaying window {k} (t = {t:.6e} s) failed: {}", f.reason))?;
+            self.step_window(t, dt).map_err(|f| {
+                format!("replaying window {k} (t = {t:.6e} s) failed: {}", f.reason)
+            })?;
             t += dt;
         }
-        let stored = coupler::scheme::CouplerCheckpoint::from_bytes(&ck.coupler).map_err(|e| format!("checkpoint: {e}"))?;
+        let stored = coupler::scheme::CouplerCheckpoint::from_bytes(&ck.coupler)
+            .map_err(|e| format!("checkpoint: {e}"))?;
         let now = self.built.coupler.checkpoint();
         if now.history != stored.history || now.window != stored.window {
             return Err("replayed state differs from the checkpoint (the solvers are not deterministic on this machine); start over with --force".into());
         }
-        tracing::info!(windows = ck.steps.len(), seconds = t0.elapsed().as_secs_f64(), "checkpoint replayed and verified");
+        tracing::info!(
+            windows = ck.steps.len(),
+            seconds = t0.elapsed().as_secs_f64(),
+            "checkpoint replayed and verified"
+        );
         Ok(())
     }
 
@@ -417,7 +710,13 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunErro
     let mut stepper = FsiStepper::new(scene).map_err(RunError::Failed)?;
     {
         let b = &stepper.built;
-        tracing::info!(fluid_nodes = b.fluid_nodes, solid_nodes = b.solid_nodes, interface_nodes = b.interface_nodes, seconds = b.build_seconds, "coupled system built");
+        tracing::info!(
+            fluid_nodes = b.fluid_nodes,
+            solid_nodes = b.solid_nodes,
+            interface_nodes = b.interface_nodes,
+            seconds = b.build_seconds,
+            "coupled system built"
+        );
     }
     runner::run(scene, &mut stepper, opts)
 }

@@ -23,9 +23,17 @@ pub fn outlines_picture(
 ) -> Result<(), String> {
     let mut c = Canvas::new(1000, 560, WHITE);
     let um = 1e6;
+    // Widen the x range to the frame's aspect ratio (equal scales), centred on the request.
+    let frame = Axes::new(&c, [0.0, 1.0, 0.0, 1.0]);
+    let aspect = (frame.px[2] - frame.px[0]) / (frame.px[3] - frame.px[1]);
+    let (mid, half) = (
+        0.5 * (x_range[0] + x_range[1]),
+        0.5 * (x_range[1] - x_range[0]),
+    );
+    let half = half.max(0.5 * height * aspect);
     let data = [
-        x_range[0] * um,
-        x_range[1] * um,
+        (mid - half) * um,
+        (mid + half) * um,
         -0.5 * height * um,
         0.5 * height * um,
     ];

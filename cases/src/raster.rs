@@ -288,6 +288,7 @@ pub fn glyph(c: char) -> [u8; 5] {
         '.' => [0x00, 0x60, 0x60, 0x00, 0x00],
         ',' => [0x00, 0x50, 0x30, 0x00, 0x00],
         ':' => [0x00, 0x36, 0x36, 0x00, 0x00],
+        ';' => [0x00, 0x56, 0x36, 0x00, 0x00],
         '=' => [0x14, 0x14, 0x14, 0x14, 0x14],
         '/' => [0x20, 0x10, 0x08, 0x04, 0x02],
         '(' => [0x00, 0x1C, 0x22, 0x41, 0x00],
@@ -478,7 +479,8 @@ impl Axes {
         let yw = text_width(ylabel, 2);
         c.text_vertical(8, ((t + b) * 0.5) as i64 + yw / 2, ylabel, 2, BLACK);
         let tw = text_width(title, 2);
-        c.text(((l + r) * 0.5) as i64 - tw / 2, 12, title, 2, BLACK);
+        let tx = (((l + r) * 0.5) as i64 - tw / 2).clamp(4, (c.width as i64 - tw - 4).max(4));
+        c.text(tx, 12, title, 2, BLACK);
     }
 
     /// Data polyline clipped to the frame (points outside are dropped segment-wise).

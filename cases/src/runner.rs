@@ -583,6 +583,19 @@ fn finish_outputs(scene: &Scene, state: &RunnerState, dir: &Path) -> Result<(), 
     }
     if scene.output.pictures {
         if !state.outlines.is_empty() {
+            let mut csv = String::from("outline,t,x,y\n");
+            for (k, o) in state.outlines.iter().enumerate() {
+                let t = scene
+                    .output
+                    .outline_times
+                    .get(k)
+                    .copied()
+                    .unwrap_or(f64::NAN);
+                for p in &o.points {
+                    csv += &format!("{k},{t:?},{:?},{:?}\n", p[0], p[1]);
+                }
+            }
+            atomic_write(&dir.join("outlines.csv"), csv.as_bytes()).map_err(RunError::Failed)?;
             let x0 = -0.5 * scene.channel.length;
             let xs: Vec<f64> = state
                 .outlines

@@ -12,38 +12,77 @@ pub fn write_frames(stepper: &FsiStepper, dir: &Path, index: usize) -> Result<Fr
     std::fs::create_dir_all(&sub).map_err(|e| format!("cannot create '{}': {e}", sub.display()))?;
     let mut files = Vec::new();
     {
-        let f = stepper.built.fluid.lock().unwrap_or_else(|p| p.into_inner());
+        let f = stepper
+            .built
+            .fluid
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
         let mesh = f.solver.mesh();
         let u = f.solver.velocity();
         let p = p1_to_nodes(mesh, &f.solver.pressure()).map_err(|e| e.to_string())?;
         let phi = f.solver.potential().map(|v| v.to_vec());
         let e = f.solver.electric_field_magnitude();
-        let mut data = vec![PointData::Vector { name: "velocity_m_per_s", values: &u }, PointData::Scalar { name: "pressure_Pa", values: &p }];
+        let mut data = vec![
+            PointData::Vector {
+                name: "velocity_m_per_s",
+                values: &u,
+            },
+            PointData::Scalar {
+                name: "pressure_Pa",
+                values: &p,
+            },
+        ];
         if let Some(phi) = &phi {
-            data.push(PointData::Scalar { name: "potential_V", values: phi });
+            data.push(PointData::Scalar {
+                name: "potential_V",
+                values: phi,
+            });
         }
         if let Some(e) = &e {
-            data.push(PointData::Scalar { name: "field_magnitude_V_per_m", values: e });
+            data.push(PointData::Scalar {
+                name: "field_magnitude_V_per_m",
+                values: e,
+            });
         }
         let name = format!("vtu/fluid_{index:05}.vtu");
-        write_vtu(dir.join(&name), mesh, &mesh.nodes, &data, &[]).map_err(|e| format!("{name}: {e}"))?;
+        write_vtu(dir.join(&name), mesh, &mesh.nodes, &data, &[])
+            .map_err(|e| format!("{name}: {e}"))?;
         files.push(("fluid".to_string(), name));
     }
     {
-        let s = stepper.built.solid.lock().unwrap_or_else(|p| p.into_inner());
+        let s = stepper
+            .built
+            .solid
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
         let d = s.model.displacement();
-        let coords: Vec<[f64; 2]> = s.mesh.nodes.iter().zip(&d).map(|(x, u)| [x[0] + u[0], x[1] + u[1]]).collect();
-        let mut data = vec![PointData::Vector { name: "displacement_m", values: &d }];
+        let coords: Vec<[f64; 2]> = s
+            .mesh
+            .nodes
+            .iter()
+            .zip(&d)
+            .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
+            .collect();
+        let mut data = vec![PointData::Vector {
+            name: "displacement_m",
+            values: &d,
+        }];
         let pn = match s.model.pressure() {
-            Some(p) if p.len() == s.mesh.n_vertices => Some(p1_to_nodes(&s.mesh, &p).map_err(|e| e.to_string())?),
+            Some(p) if p.len() == s.mesh.n_vertices => {
+                Some(p1_to_nodes(&s.mesh, &p).map_err(|e| e.to_string())?)
+            }
             Some(p) if p.len() == s.mesh.n_nodes() => Some(p),
             _ => None,
         };
         if let Some(p) = &pn {
-            data.push(PointData::Scalar { name: "pressure_Pa", values: p });
+            data.push(PointData::Scalar {
+                name: "pressure_Pa",
+                values: p,
+            });
         }
         let name = format!("vtu/solid_{index:05}.vtu");
-        write_vtu(dir.join(&name), &s.mesh, &coords, &data, &[]).map_err(|e| format!("{name}: {e}"))?;
+        write_vtu(dir.join(&name), &s.mesh, &coords, &data, &[])
+            .map_err(|e| format!("{name}: {e}"))?;
         files.push(("solid".to_string(), name));
     }
     Ok(FrameFiles { files })

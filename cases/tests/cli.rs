@@ -1,0 +1,419 @@
+//! The `ekfsi` binary end to end: shipped scenes pass `check`; each bad-input class gives its
+//! one-line message and exit code 2 with nothing written; `--force` / `--resume` semantics; a
+//! short coupled run writes every listed output; a run stopped after its first checkpoint and
+//! resumed ends with the same `series.csv` as an uninterrupted run (to 1e-10).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const EKFSI: &str = env!("CARGO_BIN_EXE_ekfsi");
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ekfsi-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ekfsi(args: &[&str], dir: &Path) -> Output {
+    Command::new(EKFSI)
+        .args(args)
+        .current_dir(dir)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("running ekfsi")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn template() -> String {
+    let o = Command::new(EKFSI)
+        .args(["scene", "--template"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// Replaces the first line starting with `key =` (after optional spaces) by `line`.
+fn set_line(text: &str, key: &str, line: &str) -> String {
+    let mut done = false;
+    text.lines()
+        .map(|l| {
+            if !done && l.trim_start().starts_with(&format!("{key} =")) {
+                done = true;
+                line.to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
+/// A small, quick scene: coarse mesh, a few windows.
+fn quick_scene(model_rigid: bool, windows: usize, checkpoint_every: usize) -> String {
+    let mut t = template();
+    t = set_line(&t, "particle_spacing", "particle_spacing = 0.4e-6");
+    t = set_line(&t, "far_spacing", "far_spacing = 6e-6");
+    t = set_line(&t, "step", "step = 2e-4");
+    t = set_line(&t, "end", &format!("end = {}e-4", 2 * windows));
+    t = set_line(&t, "output_interval", "output_interval = 2e-4");
+    t = set_line(
+        &t,
+        "checkpoint_every",
+        &format!("checkpoint_every = {checkpoint_every}"),
+    );
+    t = set_line(&t, "outline_times", "outline_times = [0.0, 4e-4]");
+    t = set_line(&t, "flow_field_times", "flow_field_times = [4e-4]");
+    if model_rigid {
+        t = set_line(&t, "model", "model = \"rigid\"");
+        t = set_line(&t, "shear_modulus", "");
+    }
+    t
+}
+
+#[test]
+fn every_shipped_scene_passes_check() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().map(|x| x == "toml").unwrap_or(false) {
+            let o = ekfsi(&["check", p.to_str().unwrap()], &dir);
+            assert!(o.status.success(), "{}: {}", p.display(), stderr(&o));
+            assert!(String::from_utf8_lossy(&o.stdout).contains("Reynolds"));
+            n += 1;
+        }
+    }
+    // One per member of seed figures 2–12 plus the default.
+    assert!(n >= 40, "only {n} scenes");
+}
+
+#[test]
+fn bad_input_table_exit_2_nothing_written() {
+    let dir = scratch("bad");
+    let t = template();
+    std::fs::write(dir.join("garbage.msh"), "hello\n").unwrap();
+    let fluid_block = "[fluid]\ndensity = 1000.0        # kg/m^3, rho_f\nviscosity = 1e-3        # Pa s, mu\npermittivity = 7.08e-10 # F/m, epsilon_f\n";
+    assert!(t.contains(fluid_block), "template layout changed");
+    // (class, scene text, expected fragments of the message)
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "unknown key",
+            t.replace("viscosity = 1e-3", "viscosty = 1e-3"),
+            vec![
+                "unknown key `fluid.viscosty`",
+                "did you mean `fluid.viscosity`",
+            ],
+        ),
+        (
+            "unknown top-level key",
+            t.replace("effects = [", "efects = ["),
+            vec!["`efects`", "did you mean `effects`"],
+        ),
+        (
+            "unknown effect",
+            t.replace("\"dep\", \"solid_inertia\"]", "\"dpe\", \"solid_inertia\"]"),
+            vec!["\"dpe\"", "did you mean \"dep\""],
+        ),
+        (
+            "unknown solid model",
+            t.replace("model = \"neo_hookean\"", "model = \"neohookean\""),
+            vec!["solid.model", "did you mean \"neo_hookean\""],
+        ),
+        (
+            "missing field",
+            set_line(&t, "shear_modulus", ""),
+            vec!["`solid.shear_modulus` is missing"],
+        ),
+        (
+            "missing section",
+            t.replace(fluid_block, ""),
+            vec!["`fluid` is missing"],
+        ),
+        (
+            "wrong type",
+            set_line(&t, "step", "step = \"fast\""),
+            vec!["time.step"],
+        ),
+        (
+            "G0 <= 0",
+            set_line(&t, "shear_modulus", "shear_modulus = -5.0"),
+            vec!["`solid.shear_modulus`", "> 0"],
+        ),
+        (
+            "dt <= 0",
+            set_line(&t, "step", "step = 0.0"),
+            vec!["`time.step`", "> 0"],
+        ),
+        (
+            "particle outside the channel",
+            set_line(&t, "centre", "centre = [-60e-6, 0.0]"),
+            vec!["`particle.centre`", "outside the channel"],
+        ),
+        (
+            "particle touching a wall",
+            set_line(
+                &set_line(&t, "centre", "centre = [-20e-6, 18.95e-6]"),
+                "symmetric",
+                "symmetric = false",
+            ),
+            vec!["`particle.centre`", "wall"],
+        ),
+        (
+            "DEP without electric",
+            set_line(&t, "effects", "effects = [\"dep\", \"solid_inertia\"]"),
+            vec!["\"dep\" needs \"electric\""],
+        ),
+        (
+            "free particle without inertia",
+            set_line(
+                &t,
+                "effects",
+                "effects = [\"electric\", \"electrophoresis\", \"dep\"]",
+            ),
+            vec!["solid_inertia", "free-floating"],
+        ),
+        (
+            "unreadable mesh file",
+            t.replace("# file = \"particle.msh\"", "file = \"no-such.msh\""),
+            vec!["`mesh.file`", "cannot read"],
+        ),
+        (
+            "mesh file not gmsh",
+            t.replace("# file = \"particle.msh\"", "file = \"garbage.msh\""),
+            vec!["`mesh.file`", "not a Gmsh mesh"],
+        ),
+        (
+            "bad relaxation",
+            set_line(&t, "initial_relaxation", "initial_relaxation = 1.5"),
+            vec!["`coupling.initial_relaxation`"],
+        ),
+        (
+            "symmetric off-axis",
+            set_line(&t, "angle_deg", "angle_deg = 60.0"),
+            vec!["`mesh.symmetric`"],
+        ),
+    ];
+    for (class, text, fragments) in &cases {
+        let scene = dir.join("bad.toml");
+        std::fs::write(&scene, text).unwrap();
+        for args in [
+            vec!["check", "bad.toml"],
+            vec!["run", "bad.toml", "--out", "never"],
+        ] {
+            let o = ekfsi(&args, &dir);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{class}: {args:?}: {e}");
+            for f in fragments {
+                assert!(e.contains(f), "{class}: message lacks {f:?}: {e}");
+            }
+            assert!(!e.contains("panicked"), "{class}: {e}");
+            let first = e.lines().next().unwrap_or("");
+            assert!(first.starts_with("error: "), "{class}: {e}");
+            assert!(
+                !dir.join("never").exists(),
+                "{class}: output written on bad input"
+            );
+        }
+    }
+    // Unreadable scene path.
+    let o = ekfsi(&["check", "missing.toml"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("cannot read the scene file"));
+    // Bad flags and values of other subcommands.
+    std::fs::write(dir.join("ok.toml"), &t).unwrap();
+    let o = ekfsi(
+        &[
+            "sweep",
+            "ok.toml",
+            "--vary",
+            "solid.shear_modulu=1,2",
+            "--out",
+            "sw",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("did you mean `solid.shear_modulus`"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.join("sw").exists());
+    let o = ekfsi(
+        &[
+            "sweep",
+            "ok.toml",
+            "--vary",
+            "solid.shear_modulus=1,-2",
+            "--out",
+            "sw",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("solid.shear_modulus"));
+    assert!(!dir.join("sw").exists());
+    let o = ekfsi(&["figure", "13"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("2..=12"), "{}", stderr(&o));
+    let o = ekfsi(&["run", "--frobnicate"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn force_and_resume_semantics_on_folders() {
+    let dir = scratch("force");
+    std::fs::write(dir.join("s.toml"), quick_scene(true, 2, 0)).unwrap();
+    // A folder that is not a run folder: refused even with --force, untouched.
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    std::fs::write(dir.join("mine/notes.txt"), "keep me").unwrap();
+    for args in [
+        vec!["run", "s.toml", "--out", "mine"],
+        vec!["run", "s.toml", "--out", "mine", "--force"],
+    ] {
+        let o = ekfsi(&args, &dir);
+        assert_eq!(o.status.code(), Some(2), "{args:?} {}", stderr(&o));
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("mine/notes.txt")).unwrap(),
+        "keep me"
+    );
+    // --resume without a checkpoint.
+    let o = ekfsi(&["run", "s.toml", "--out", "mine", "--resume"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("checkpoint"));
+    // --force with --resume is a usage error.
+    let o = ekfsi(
+        &["run", "s.toml", "--out", "x", "--resume", "--force"],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn assert_same_series(a: &Path, b: &Path) {
+    let read = |p: &Path| -> Vec<Vec<f64>> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
+            .collect()
+    };
+    let (ra, rb) = (read(a), read(b));
+    assert_eq!(ra.len(), rb.len(), "row counts differ");
+    for (x, y) in ra.iter().zip(&rb) {
+        for (u, v) in x.iter().zip(y) {
+            let scale = u.abs().max(v.abs()).max(1e-30);
+            assert!((u - v).abs() <= 1e-10 * scale, "series differ: {u} vs {v}");
+        }
+    }
+}
+
+/// A short coupled run (neo-Hookean particle, coarse mesh, 3 windows) writes every listed
+/// output; running it again into the same folder needs --force, which clears stale files.
+#[test]
+fn short_coupled_run_writes_every_output() {
+    let dir = scratch("run");
+    std::fs::write(dir.join("s.toml"), quick_scene(false, 3, 0)).unwrap();
+    let o = ekfsi(&["run", "s.toml", "--out", "r", "--quiet"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = dir.join("r");
+    for f in [
+        "scene.resolved.toml",
+        "series.csv",
+        "coupling.csv",
+        "fluid.pvd",
+        "solid.pvd",
+        "outlines.png",
+        "velocity.png",
+        "angle_bend.png",
+        "flow_t0.400ms.png",
+        "vtu/fluid_00000.vtu",
+        "vtu/solid_00003.vtu",
+    ] {
+        assert!(r.join(f).exists(), "missing {f}");
+    }
+    let series = std::fs::read_to_string(r.join("series.csv")).unwrap();
+    assert!(series.starts_with("t,xc,yc,up,vp,theta_deg,bend,stretch_D,iters,residual"));
+    assert_eq!(series.lines().count(), 1 + 4, "{series}");
+    let last: Vec<f64> = series
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!(last.iter().all(|v| v.is_finite()));
+    // Moves toward +x (zeta_p < 0), stays on the centreline, stands at 90 deg.
+    assert!(last[1] > -20e-6, "xc = {}", last[1]);
+    assert!(
+        last[2].abs() < 1e-9 && (last[5] - 90.0).abs() < 1e-3,
+        "{last:?}"
+    );
+    // The resolved scene is a valid scene.
+    let o = ekfsi(&["check", "r/scene.resolved.toml"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Same folder again: refused without --force; --force clears stale files.
+    let o = ekfsi(&["run", "s.toml", "--out", "r", "--quiet"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--force"));
+    std::fs::write(r.join("stale.txt"), "old").unwrap();
+    let o = ekfsi(&["run", "s.toml", "--out", "r", "--quiet", "--force"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!r.join("stale.txt").exists());
+    assert!(r.join("series.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A run stopped right after its first checkpoint (as a killed process leaves its folder:
+/// no final outputs) and resumed with --resume ends with the same series.csv as an
+/// uninterrupted run, to 1e-10.
+#[test]
+fn killed_after_first_checkpoint_and_resumed_matches() {
+    let dir = scratch("resume");
+    std::fs::write(dir.join("s.toml"), quick_scene(false, 4, 2)).unwrap();
+    let o = ekfsi(&["run", "s.toml", "--out", "full", "--quiet"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = Command::new(EKFSI)
+        .args(["run", "s.toml", "--out", "part", "--quiet"])
+        .current_dir(&dir)
+        .env("EKFSI_STOP_AFTER_CHECKPOINTS", "1")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(dir.join("part/checkpoint.bin").exists());
+    assert!(
+        !dir.join("part/coupling.csv").exists(),
+        "a stopped run must not have final outputs"
+    );
+    let o = ekfsi(
+        &["run", "s.toml", "--out", "part", "--quiet", "--resume"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_same_series(&dir.join("full/series.csv"), &dir.join("part/series.csv"));
+    // A different scene cannot resume this folder.
+    std::fs::write(dir.join("other.toml"), quick_scene(false, 5, 2)).unwrap();
+    let o = Command::new(EKFSI)
+        .args(["run", "other.toml", "--out", "part2", "--quiet"])
+        .current_dir(&dir)
+        .env("EKFSI_STOP_AFTER_CHECKPOINTS", "1")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let o = ekfsi(
+        &["run", "s.toml", "--out", "part2", "--quiet", "--resume"],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("scene differs"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
