@@ -11,9 +11,11 @@
 //!
 //! Units: SI at every public boundary (m, s, Pa, V, N/m per unit depth).
 
+pub mod bench;
 pub mod benchmark;
 pub mod error;
 pub mod forces;
+pub mod linear;
 pub mod locate;
 pub mod params;
 pub mod potential;

@@ -28,6 +28,7 @@ use tracing::{debug, info};
 
 use crate::error::{lin, FluidError};
 use crate::forces::{maxwell_nodal_forces, InterfaceForces};
+use crate::linear::NodeOrderedLdlt;
 use crate::locate::PointLocator;
 use crate::params::{
     ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
@@ -79,7 +80,7 @@ pub struct FluidSolver {
     a_full: CscMatrix,
     a_bc: CscMatrix,
     rhs_full: Vec<f64>,
-    stokes_solver: SparseSolver,
+    stokes_solver: NodeOrderedLdlt,
     ns_solver: Option<SparseSolver>,
     matrix_key: Option<(u64, u64)>,
     geometry_version: u64,
@@ -167,7 +168,8 @@ impl FluidSolver {
             a_full: a.clone(),
             a_bc: a,
             rhs_full: vec![0.0; dofs.n_dofs()],
-            stokes_solver: SparseSolver::signed_ldlt(dofs.ldlt_signs(), par),
+            stokes_solver: NodeOrderedLdlt::new(&mesh, &dofs, par)
+                .map_err(lin("Stokes ordering"))?,
             ns_solver: effects.convection.then(|| SparseSolver::lu(par)),
             matrix_key: None,
             geometry_version: 0,
@@ -1088,6 +1090,15 @@ impl FluidSolver {
     /// Stage timings.
     pub fn timings(&self) -> FluidTimings {
         self.timings
+    }
+    /// Timings of the Stokes (signed LDLᵀ) sparse solver: symbolic / numeric / solve.
+    pub fn stokes_solver_timings(&self) -> fem_kernel::linsolve::SolveTimings {
+        self.stokes_solver.timings()
+    }
+    /// The constrained flow matrix last factorised (nondimensional), for benchmarks
+    /// and solver experiments.
+    pub fn system_matrix(&self) -> &CscMatrix {
+        &self.a_bc
     }
     /// Velocity per node, m/s.
     pub fn velocity(&self) -> Vec<[f64; 2]> {

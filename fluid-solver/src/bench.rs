@@ -1,0 +1,159 @@
+//! Stokes timing benchmark on the seed geometry (100 × 50 µm channel, 12 × 2 µm
+//! capsule at 90°, meshes from `fem_kernel::meshgen`): assembly, first
+//! factorisation (symbolic + numeric), back-substitution, and a refactorisation on
+//! a moved mesh that reuses the symbolic analysis, against DOLFINx + MUMPS on the
+//! same machine (assemble + factor + solve: 0.23 / 0.87 / 3.92 s at ~21k / 84k /
+//! 306k unknowns). Called by `benches/stokes.rs` and usable from `ekfsi bench`.
+
+use fem_kernel::meshgen::channel::{
+    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
+};
+
+use crate::params::{FlowBoundaryConditions, FluidEffects, FluidParams, FluidSolverOptions};
+use crate::solver::FluidSolver;
+
+/// One row of the table (seconds are medians over the repeats).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StokesBenchRow {
+    /// Mesh resolution knob passed to `MeshSizing::from_resolution`.
+    pub resolution: f64,
+    /// Taylor–Hood unknowns (2·nodes + vertices).
+    pub unknowns: usize,
+    /// Matrix + rhs assembly, s.
+    pub assemble: f64,
+    /// First factorisation incl. symbolic analysis, s.
+    pub factor: f64,
+    /// Back-substitution incl. iterative refinement, s.
+    pub solve: f64,
+    /// Numeric refactorisation reusing the symbolic part (moved mesh), s.
+    pub refactor: f64,
+    /// DOLFINx + MUMPS reference (assemble + factor + solve), s, if known for this size.
+    pub dolfinx: Option<f64>,
+}
+
+impl StokesBenchRow {
+    /// Assemble + factor + solve, s.
+    pub fn total(&self) -> f64 {
+        self.assemble + self.factor + self.solve
+    }
+}
+
+/// DOLFINx + MUMPS on this machine, (unknowns, seconds).
+pub const DOLFINX_MUMPS: [(usize, f64); 3] = [(21_000, 0.23), (84_000, 0.87), (306_000, 3.92)];
+
+/// Mesh resolutions giving ≈ 21k, 84k, 306k Taylor–Hood unknowns on the seed geometry.
+pub const RESOLUTIONS: [f64; 3] = [2.84, 6.2, 12.2];
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+/// Build the seed Stokes problem at `resolution`.
+pub fn seed_stokes_solver(resolution: f64) -> Result<FluidSolver, String> {
+    let a = 1e-6;
+    let particle = ParticleSpec {
+        shape: ParticleShape::Capsule {
+            length: 12.0 * a,
+            radius: a,
+        },
+        centre: [-20.0 * a, 0.0],
+        angle: std::f64::consts::FRAC_PI_2,
+    };
+    let m = mesh_channel_with_particle(
+        &ChannelSpec::centred(100.0 * a, 50.0 * a),
+        Some(&particle),
+        &MeshSizing::from_resolution(resolution, a),
+        false,
+    )
+    .map_err(|e| e.to_string())?;
+    FluidSolver::new(
+        m.fluid,
+        m.interface.fluid_nodes,
+        FluidParams::seed_water(),
+        FluidEffects::default(),
+        FlowBoundaryConditions::seed_channel(),
+        None,
+        FluidSolverOptions::default(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Run the benchmark: `repeats` fresh solvers per resolution (medians).
+pub fn stokes_benchmark(
+    resolutions: &[f64],
+    repeats: usize,
+) -> Result<Vec<StokesBenchRow>, String> {
+    let mut rows = Vec::new();
+    for &res in resolutions {
+        let (mut asm, mut fac, mut sol, mut refac) = (vec![], vec![], vec![], vec![]);
+        let mut unknowns = 0;
+        for _ in 0..repeats.max(1) {
+            let mut s = seed_stokes_solver(res)?;
+            unknowns = s.dofs().n_dofs();
+            let n_if = s.interface_nodes().len();
+            let v = vec![[1e-4, 0.0]; n_if];
+            let t0 = s.timings();
+            s.solve_flow(1e-4, &v).map_err(|e| e.to_string())?;
+            let t1 = s.timings();
+            let l1 = s.stokes_solver_timings();
+            asm.push(t1.assembly - t0.assembly);
+            // ordering (done at set-up) + symbolic + numeric
+            fac.push(l1.symbolic + l1.numeric);
+            sol.push(t1.solve - t0.solve);
+            // moved mesh (tiny rigid shift of the interior is enough to change values)
+            let mut x = s.mesh().nodes.clone();
+            for p in x.iter_mut() {
+                p[0] *= 1.0 + 1e-9;
+            }
+            let w = vec![[0.0; 2]; x.len()];
+            s.set_mesh_motion(&x, &w).map_err(|e| e.to_string())?;
+            let l2 = s.stokes_solver_timings();
+            s.solve_flow(1e-4, &v).map_err(|e| e.to_string())?;
+            let l3 = s.stokes_solver_timings();
+            if l3.n_symbolic != l2.n_symbolic {
+                return Err("refactorisation redid the symbolic analysis".into());
+            }
+            refac.push(l3.numeric - l2.numeric);
+        }
+        let dolfinx = DOLFINX_MUMPS
+            .iter()
+            .find(|(n, _)| (*n as f64 / unknowns as f64 - 1.0).abs() < 0.25)
+            .map(|r| r.1);
+        rows.push(StokesBenchRow {
+            resolution: res,
+            unknowns,
+            assemble: median(asm),
+            factor: median(fac),
+            solve: median(sol),
+            refactor: median(refac),
+            dolfinx,
+        });
+    }
+    Ok(rows)
+}
+
+/// The benchmark as a printable table.
+pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
+    let mut s = String::from(
+        "| unknowns | assemble s | factor s (symbolic+numeric) | solve s | total s | refactor s (numeric only) | DOLFINx+MUMPS s | speed-up |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        let (dx, sp) = match r.dolfinx {
+            Some(d) => (format!("{d:.2}"), format!("{:.1}×", d / r.total())),
+            None => ("–".into(), "–".into()),
+        };
+        s.push_str(&format!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            r.unknowns,
+            r.assemble,
+            r.factor,
+            r.solve,
+            r.total(),
+            r.refactor,
+            dx,
+            sp
+        ));
+    }
+    s
+}
