@@ -518,3 +518,68 @@ fn remesh_around_deformed_interface_keeps_nodes() {
 fn meshgen_timing_table() {
     println!("{}", fem_kernel::meshgen::bench::seed_meshgen_table(5));
 }
+
+/// Symmetric remeshing: a "C"-bent 90° capsule (symmetric about y = 0) with a
+/// 1e-13 m asymmetry on the lower half is remeshed into an exactly symmetric
+/// fluid mesh; upper nodes are kept bit-exactly, lower ones become exact mirrors.
+#[test]
+fn symmetric_remesh_is_exactly_symmetric() {
+    let ch = seed_channel();
+    let p = seed_capsule(90.0);
+    let s = MeshSizing::from_resolution(4.0, UM);
+    let m = mesh_channel_with_particle(&ch, Some(&p), &s, true).unwrap();
+    let solid = m.solid.as_ref().unwrap();
+    let pts: Vec<[f64; 2]> = m
+        .interface
+        .solid_nodes
+        .iter()
+        .map(|&k| {
+            let q = solid.nodes[k];
+            let bend = 0.8 * UM * (1.0 - (q[1] / (6.0 * UM)).powi(2));
+            let noise = if q[1] < 0.0 { 1e-13 } else { 0.0 };
+            [q[0] + bend + 7.0 * UM + noise, q[1] - noise]
+        })
+        .collect();
+    // Rotate the list so that it does not start on the seam.
+    let mut pts = pts;
+    pts.rotate_left(6);
+    let (fluid, ids) = mesh_fluid_around_interface_symmetric(&ch, &pts, &s, 1e-9).unwrap();
+    fluid.validate().unwrap();
+    let q = mesh_quality(&fluid);
+    assert_eq!(q.n_inverted, 0);
+    assert!(q.min_angle_deg > 26.0, "min angle {}", q.min_angle_deg);
+    let n = pts.len();
+    for (k, &i) in ids.iter().enumerate() {
+        let (given, got) = (pts[k], fluid.nodes[i]);
+        if given[1] > 0.0 {
+            assert_eq!(given, got, "upper node {k} moved");
+        } else {
+            assert!((given[0] - got[0]).abs() <= 2e-13 && (given[1] - got[1]).abs() <= 2e-13);
+        }
+        assert_eq!(i < fluid.n_vertices, k % 2 == 0);
+    }
+    // Interface edges connect consecutive loop entries (clockwise in the fluid).
+    let iface = fluid.part_id("interface").unwrap();
+    let edges: HashMap<usize, [usize; 2]> = fluid
+        .part_edges(iface)
+        .map(|b| (b.nodes[2], [b.nodes[0], b.nodes[1]]))
+        .collect();
+    assert_eq!(edges.len(), n / 2);
+    for k in (1..n).step_by(2) {
+        assert_eq!(edges[&ids[k]], [ids[(k + 1) % n], ids[k - 1]]);
+    }
+    // Exact mirror symmetry of the node set.
+    let key = |q: [f64; 2]| (q[0].to_bits(), q[1].to_bits());
+    let set: HashSet<(u64, u64)> = fluid.nodes.iter().map(|&q| key(q)).collect();
+    for q in &fluid.nodes {
+        let y = if q[1] == 0.0 { 0.0 } else { -q[1] };
+        assert!(set.contains(&key([q[0], y])));
+    }
+    // Asymmetry above the tolerance is refused.
+    let mut skew = pts.clone();
+    skew[3][0] += 1e-8;
+    assert!(matches!(
+        mesh_fluid_around_interface_symmetric(&ch, &skew, &s, 1e-9),
+        Err(MeshError::NotSymmetric(_))
+    ));
+}

@@ -26,7 +26,7 @@
 
 use super::curve::{discretise_chain, BoundarySegment, Curve, DiscreteChain};
 use super::error::MeshError;
-use super::mirror::reflect_about_horizontal;
+use super::mirror::{reflect_about_horizontal, MirroredMesh};
 use super::planar::{mesh_planar_domain, DiscreteLoop, PlanarDomain, RefineOptions, SizeField};
 use crate::mesh::TriMesh;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -665,21 +665,7 @@ fn mesh_symmetric(
             check_inside(channel, &upper.vertices)?;
             let (r, l) = (upper.vertices[0], upper.vertices[last]);
             let n_up = upper.n_edges();
-            // Fluid upper half: centre line x_min → L, particle L → R, centre line R → x_max,
-            // outlet, top wall, inlet.
-            let mut fl = discretise_chain(&[line([xa, yc], l, sym)], size)?;
-            let n_left = fl.n_edges();
-            fl.append(&upper.reversed(), 0.0)?;
-            fl.append(&discretise_chain(&[line(r, [xb, yc], sym)], size)?, 0.0)?;
-            fl.append(&top_and_sides, 0.0)?;
-            let half_f = mesh_planar_domain(
-                &PlanarDomain {
-                    parts,
-                    loops: vec![DiscreteLoop::from_closed_chain(&fl)?],
-                },
-                size,
-                opts,
-            )?;
+            let (full_f, upper_f) = symmetric_fluid_from_upper(channel, &upper, size, opts)?;
             // Solid upper half: particle R → L (part 0 = interface), centre line L → R (part 1).
             let mut sl = DiscreteChain {
                 edge_parts: vec![0; n_up],
@@ -696,23 +682,9 @@ fn mesh_symmetric(
                 size,
                 opts,
             )?;
-            let full_f = reflect_about_horizontal(&half_f.mesh, yc, sym, &lower_parts)?;
             let full_s = reflect_about_horizontal(&half_s.mesh, yc, 1, &[0, 1])?;
-            // Upper-half interface nodes R → L (CCW) in half-mesh numbering.
-            // Fluid: the particle piece is loop vertices n_left ..= n_left + n_up, L → R.
-            let lf = &half_f.loop_nodes[0];
-            let mut upper_f: Vec<usize> = lf[2 * n_left..=2 * (n_left + n_up)].to_vec();
-            upper_f.reverse();
             let ls = &half_s.loop_nodes[0];
             let upper_s: Vec<usize> = ls[..=2 * n_up].to_vec();
-            let full_loop = |upper: &[usize], m: &super::mirror::MirroredMesh| -> Vec<usize> {
-                let mut v: Vec<usize> = upper.iter().map(|&k| m.upper_of[k]).collect();
-                // lower half L → R (CCW): the mirror images of the upper list, reversed,
-                // without the seam points L and R
-                let n = upper.len();
-                v.extend(upper[1..n - 1].iter().rev().map(|&k| m.lower_of[k]));
-                v
-            };
             let interface = InterfaceMap {
                 fluid_nodes: full_loop(&upper_f, &full_f),
                 solid_nodes: full_loop(&upper_s, &full_s),
@@ -724,6 +696,195 @@ fn mesh_symmetric(
             })
         }
     }
+}
+
+/// Full CCW interface loop from the upper-half list R → L (half-mesh ids): the
+/// upper nodes, then the mirror images of the upper list reversed, without the
+/// seam points L and R.
+fn full_loop(upper: &[usize], m: &MirroredMesh) -> Vec<usize> {
+    let mut v: Vec<usize> = upper.iter().map(|&k| m.upper_of[k]).collect();
+    let n = upper.len();
+    v.extend(upper[1..n - 1].iter().rev().map(|&k| m.lower_of[k]));
+    v
+}
+
+/// Mesh the fluid's upper half around the upper particle chain `upper` (R → L,
+/// CCW about the particle, end points exactly on the centre line) and reflect.
+/// Returns the mirrored mesh and the half-mesh ids of the chain's nodes R → L.
+fn symmetric_fluid_from_upper(
+    channel: &ChannelSpec,
+    upper: &DiscreteChain,
+    size: &dyn SizeField,
+    opts: &RefineOptions,
+) -> Result<(MirroredMesh, Vec<usize>), MeshError> {
+    let (xa, xb, yb) = (channel.x_min, channel.x_max, channel.y_max);
+    let yc = channel.centre_y();
+    let parts = parts_list(true, true);
+    let sym = parts.len() - 1;
+    let lower_parts: Vec<usize> = (0..parts.len())
+        .map(|p| match p {
+            WALL_TOP => WALL_BOTTOM,
+            WALL_BOTTOM => WALL_TOP,
+            p => p,
+        })
+        .collect();
+    let last = upper.vertices.len() - 1;
+    let (r, l) = (upper.vertices[0], upper.vertices[last]);
+    if r[1] != yc || l[1] != yc || !(r[0] > l[0]) {
+        return Err(MeshError::NotSymmetric(format!(
+            "upper particle chain must run from the right centre-line point to the left one \
+             (got {r:?} → {l:?}, centre line y = {yc})"
+        )));
+    }
+    let n_up = upper.n_edges();
+    // Centre line x_min → L, particle L → R, centre line R → x_max, outlet, top wall, inlet.
+    let mut fl = discretise_chain(&[line([xa, yc], l, sym)], size)?;
+    let n_left = fl.n_edges();
+    fl.append(&upper.reversed(), 0.0)?;
+    fl.append(&discretise_chain(&[line(r, [xb, yc], sym)], size)?, 0.0)?;
+    fl.append(
+        &discretise_chain(
+            &[
+                line([xb, yc], [xb, yb], OUTLET),
+                line([xb, yb], [xa, yb], WALL_TOP),
+                line([xa, yb], [xa, yc], INLET),
+            ],
+            size,
+        )?,
+        0.0,
+    )?;
+    let half = mesh_planar_domain(
+        &PlanarDomain {
+            parts,
+            loops: vec![DiscreteLoop::from_closed_chain(&fl)?],
+        },
+        size,
+        opts,
+    )?;
+    // The particle piece is loop vertices n_left ..= n_left + n_up, L → R.
+    let lf = &half.loop_nodes[0];
+    let mut upper_ids: Vec<usize> = lf[2 * n_left..=2 * (n_left + n_up)].to_vec();
+    upper_ids.reverse();
+    let full = reflect_about_horizontal(&half.mesh, yc, sym, &lower_parts)?;
+    Ok((full, upper_ids))
+}
+
+/// As [`mesh_fluid_around_interface`], for a particle that is mirror-symmetric about
+/// the channel's centre line: the fluid's upper half is meshed and reflected, so the
+/// remeshed fluid is exactly symmetric.
+///
+/// The loop must have exactly two vertices within `symmetry_tolerance` (m) of the
+/// centre line and pair up, node by node, with its mirror image within the same
+/// tolerance. Nodes of the upper half are kept bit-exactly, except that the two
+/// seam vertices get `y` = centre line exactly; the lower half's nodes are replaced
+/// by the exact mirror images of their upper twins (each moves by at most
+/// `symmetry_tolerance`). Use the returned mesh's coordinates of the returned ids
+/// as the new interface positions.
+pub fn mesh_fluid_around_interface_symmetric(
+    channel: &ChannelSpec,
+    interface_nodes: &[[f64; 2]],
+    sizing: &MeshSizing,
+    symmetry_tolerance: f64,
+) -> Result<(TriMesh, Vec<usize>), MeshError> {
+    let t0 = std::time::Instant::now();
+    channel.validate()?;
+    sizing.validate()?;
+    let n = interface_nodes.len();
+    if n < 8 || n % 4 != 0 {
+        return Err(MeshError::InvalidInput(format!(
+            "interface_nodes has {n} entries: a symmetric P2 loop has a multiple of 4 (≥ 8)"
+        )));
+    }
+    if !(symmetry_tolerance.is_finite() && symmetry_tolerance >= 0.0) {
+        return Err(MeshError::InvalidInput(format!(
+            "symmetry_tolerance = {symmetry_tolerance}: give a finite length ≥ 0 (m)"
+        )));
+    }
+    let yc = channel.centre_y();
+    let tol = symmetry_tolerance;
+    let seam: Vec<usize> = (0..n)
+        .step_by(2)
+        .filter(|&k| (interface_nodes[k][1] - yc).abs() <= tol)
+        .collect();
+    if seam.len() != 2 {
+        return Err(MeshError::NotSymmetric(format!(
+            "{} interface vertices lie within {tol:e} m of the centre line y = {yc}: need \
+             exactly two (where the boundary crosses it)",
+            seam.len()
+        )));
+    }
+    let (i_r, i_l) = if interface_nodes[seam[0]][0] > interface_nodes[seam[1]][0] {
+        (seam[0], seam[1])
+    } else {
+        (seam[1], seam[0])
+    };
+    if (i_l + n - i_r) % n != n / 2 {
+        return Err(MeshError::NotSymmetric(
+            "the two centre-line vertices do not split the loop into halves of equal length".into(),
+        ));
+    }
+    let at = |j: isize| interface_nodes[((i_r as isize + j).rem_euclid(n as isize)) as usize];
+    let half_n = (n / 2) as isize;
+    let mut worst: f64 = 0.0;
+    for j in 0..=half_n {
+        let (u, w) = (at(j), at(-j));
+        worst = worst
+            .max((u[0] - w[0]).abs())
+            .max((u[1] + w[1] - 2.0 * yc).abs());
+    }
+    if worst > tol {
+        return Err(MeshError::NotSymmetric(format!(
+            "the interface loop deviates from its mirror image by {worst:e} m > \
+             symmetry_tolerance = {tol:e} m"
+        )));
+    }
+    // Upper chain R → L (CCW), exact seam points.
+    let mut upper = DiscreteChain::default();
+    for j in 0..=half_n {
+        let mut q = at(j);
+        if j == 0 || j == half_n {
+            q[1] = yc;
+        }
+        if j % 2 == 0 {
+            upper.vertices.push(q);
+        } else {
+            upper.edge_nodes.push(q);
+            upper.edge_parts.push(INTERFACE);
+        }
+    }
+    if upper.vertices.iter().any(|q| q[1] < yc)
+        || upper.vertices[1..upper.vertices.len() - 1]
+            .iter()
+            .any(|q| q[1] <= yc)
+    {
+        return Err(MeshError::NotSymmetric(
+            "going counter-clockwise from the right centre-line vertex, the loop must stay \
+             above the centre line until the left one"
+                .into(),
+        ));
+    }
+    check_inside(channel, interface_nodes)?;
+    let mut full_pts = upper.vertices.clone();
+    full_pts.extend(upper.vertices.iter().rev().map(|q| [q[0], 2.0 * yc - q[1]]));
+    let dist = PolylineDistance::new(&full_pts);
+    let dist_fn = |x: [f64; 2]| dist.distance(x, sizing);
+    let size = GradedSize {
+        sizing: *sizing,
+        distance: &dist_fn,
+    };
+    let (full, upper_ids) =
+        symmetric_fluid_from_upper(channel, &upper, &size, &RefineOptions::default())?;
+    let ccw = full_loop(&upper_ids, &full); // starts at R
+    let ids: Vec<usize> = (0..n).map(|k| ccw[(k + n - i_r) % n]).collect();
+    tracing::info!(
+        fluid_nodes = full.mesh.n_nodes(),
+        fluid_elements = full.mesh.n_elements(),
+        interface_nodes = n,
+        max_symmetry_correction = worst,
+        seconds = t0.elapsed().as_secs_f64(),
+        "remeshed symmetric fluid around interface"
+    );
+    Ok((full.mesh, ids))
 }
 
 /// Remesh the fluid around a given (deformed) particle boundary: `interface_nodes`

@@ -16,8 +16,9 @@ pub mod planar;
 pub mod structured;
 
 pub use channel::{
-    mesh_channel_with_particle, mesh_fluid_around_interface, ChannelParticleMesh, ChannelSpec,
-    InterfaceMap, MeshSizing, ParticleShape, ParticleSpec, FLUID_PARTS,
+    mesh_channel_with_particle, mesh_fluid_around_interface, mesh_fluid_around_interface_symmetric,
+    ChannelParticleMesh, ChannelSpec, InterfaceMap, MeshSizing, ParticleShape, ParticleSpec,
+    FLUID_PARTS,
 };
 pub use error::MeshError;
 pub use planar::{
