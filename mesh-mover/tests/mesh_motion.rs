@@ -423,3 +423,59 @@ fn bending_capsule_in_the_narrow_channel() {
     );
     assert!(motion.window_offset() > 30e-6 && motion.window_offset() < 35e-6);
 }
+
+/// Accuracy of the transfer for a smooth field (not in the P2 space):
+/// f = sin(x/ℓ) cos(y/ℓ), ℓ = 10 µm, from the 60° capsule mesh to the nodes of the
+/// 90° capsule mesh (nodes farther than 7 µm from the centre, inside both fluid
+/// domains). P2 interpolation error is O(h³): halving h (every length of the size
+/// field scaled, resolution 4 → 8) must cut the max error by at least 2^2.5.
+/// (Resolution 2 → 4 is not used: there the mesher's largest edges shrink by only
+/// 1.77, not 2.)
+#[test]
+fn smooth_field_transfer_converges_at_third_order() {
+    let ell = 10e-6;
+    let f = |x: [f64; 2]| (x[0] / ell).sin() * (x[1] / ell).cos();
+    let mut errs = Vec::new();
+    for r in [4.0, 8.0] {
+        // Every length of the size field scaled by 1/r (the growth too), so h halves
+        // everywhere between the two levels.
+        let sizing = fem_kernel::meshgen::channel::MeshSizing {
+            h_interface: 1e-6 / r,
+            h_far: 12e-6 / r,
+            growth: 0.8 / r,
+        };
+        let mesh = |deg: f64| {
+            fem_kernel::meshgen::channel::mesh_channel_with_particle(
+                &common::seed_channel(),
+                Some(&common::seed_capsule(deg)),
+                &sizing,
+                false,
+            )
+            .unwrap()
+            .fluid
+        };
+        let (src, dst) = (mesh(60.0), mesh(90.0));
+        let targets: Vec<[f64; 2]> = dst
+            .nodes
+            .iter()
+            .copied()
+            .filter(|x| (x[0] + 20e-6).hypot(x[1]) > 7e-6)
+            .collect();
+        let t = NodalTransfer::new(&src, &src.nodes, &targets).unwrap();
+        assert_eq!(t.n_outside, 0);
+        let g: Vec<f64> = src.nodes.iter().map(|&x| f(x)).collect();
+        let gi = t.apply_scalar(&g).unwrap();
+        let e = gi
+            .iter()
+            .zip(&targets)
+            .map(|(v, x)| (v - f(*x)).abs())
+            .fold(0.0, f64::max);
+        errs.push(e);
+    }
+    let rate = (errs[0] / errs[1]).log2();
+    println!(
+        "smooth transfer: max error {:.3e} -> {:.3e}, rate {rate:.2}",
+        errs[0], errs[1]
+    );
+    assert!(rate > 2.5, "observed rate {rate:.2}, expected ≈ 3");
+}
