@@ -398,6 +398,78 @@ pub fn parse_msh(text: &str) -> Result<TriMesh, MeshError> {
     Ok(mesh)
 }
 
+/// Write `mesh` as an ASCII Gmsh 4.1 file: one curve entity and physical line per
+/// boundary part (named after the part), one surface entity and physical surface
+/// named `"domain"`, 6-node triangles and 3-node lines (node tags = mesh ids + 1).
+/// Reading it back with [`parse_msh`] gives the same mesh up to node numbering
+/// (the reader numbers vertices in order of first use).
+pub fn write_msh(mesh: &TriMesh) -> String {
+    use std::fmt::Write;
+    let np = mesh.parts.len();
+    let mut s = String::new();
+    s += "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n";
+    let _ = writeln!(s, "$PhysicalNames\n{}", np + 1);
+    for (i, name) in mesh.parts.iter().enumerate() {
+        let _ = writeln!(s, "1 {} \"{}\"", i + 1, name.replace('"', "'"));
+    }
+    let _ = writeln!(s, "2 {} \"domain\"\n$EndPhysicalNames", np + 1);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &mesh.nodes {
+        for c in 0..2 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    let bbox = format!("{:e} {:e} 0 {:e} {:e} 0", lo[0], lo[1], hi[0], hi[1]);
+    let _ = writeln!(s, "$Entities\n0 {np} 1 0");
+    for i in 0..np {
+        let _ = writeln!(s, "{} {bbox} 1 {} 0", i + 1, i + 1);
+    }
+    let _ = write!(s, "1 {bbox} 1 {} {np}", np + 1);
+    for i in 0..np {
+        let _ = write!(s, " {}", i + 1);
+    }
+    s += "\n$EndEntities\n";
+    let n = mesh.n_nodes();
+    let _ = writeln!(s, "$Nodes\n1 {n} 1 {n}\n2 1 0 {n}");
+    for k in 0..n {
+        let _ = writeln!(s, "{}", k + 1);
+    }
+    for p in &mesh.nodes {
+        let _ = writeln!(s, "{:.17e} {:.17e} 0", p[0], p[1]);
+    }
+    s += "$EndNodes\n";
+    let nb = mesh.boundary.len();
+    let ne = mesh.n_elements();
+    let _ = writeln!(s, "$Elements\n{} {} 1 {}", np + 1, nb + ne, nb + ne);
+    let mut tag = 1;
+    for part in 0..np {
+        let edges: Vec<_> = mesh.part_edges(part).collect();
+        let _ = writeln!(s, "1 {} 8 {}", part + 1, edges.len());
+        for b in edges {
+            let _ = writeln!(
+                s,
+                "{tag} {} {} {}",
+                b.nodes[0] + 1,
+                b.nodes[1] + 1,
+                b.nodes[2] + 1
+            );
+            tag += 1;
+        }
+    }
+    let _ = writeln!(s, "2 1 9 {ne}");
+    for el in &mesh.elements {
+        let _ = write!(s, "{tag}");
+        for &k in el {
+            let _ = write!(s, " {}", k + 1);
+        }
+        s.push('\n');
+        tag += 1;
+    }
+    s += "$EndElements\n";
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -473,6 +545,55 @@ $EndElements
         assert_eq!(m.nodes[e.nodes[0]], [0.0, 0.0]);
         assert_eq!(m.nodes[e.nodes[1]], [1.0, 0.0]);
         assert_eq!(m.nodes[e.nodes[2]], [0.5, 0.0]);
+    }
+
+    /// Round trip of a generated channel-with-capsule mesh: same counts, parts,
+    /// per-part edge counts, P2 area and node coordinate set.
+    #[test]
+    fn write_then_read_round_trip() {
+        use crate::meshgen::channel::*;
+        let ch = ChannelSpec::centred(100e-6, 50e-6);
+        let p = ParticleSpec {
+            shape: ParticleShape::Capsule {
+                length: 12e-6,
+                radius: 1e-6,
+            },
+            centre: [-20e-6, 0.0],
+            angle: 1.0,
+        };
+        let m = mesh_channel_with_particle(
+            &ch,
+            Some(&p),
+            &MeshSizing::from_resolution(3.0, 1e-6),
+            false,
+        )
+        .unwrap()
+        .fluid;
+        let r = parse_msh(&write_msh(&m)).unwrap();
+        assert_eq!(
+            (r.n_nodes(), r.n_vertices, r.n_elements()),
+            (m.n_nodes(), m.n_vertices, m.n_elements())
+        );
+        assert_eq!(r.parts, m.parts);
+        for (i, _) in m.parts.iter().enumerate() {
+            assert_eq!(r.part_edges(i).count(), m.part_edges(i).count());
+        }
+        let area = |mesh: &TriMesh| {
+            let mut el = crate::element::P2Element::new(4);
+            (0..mesh.n_elements())
+                .map(|e| {
+                    el.reinit(&mesh.element_coords(e));
+                    el.jxw.iter().sum::<f64>()
+                })
+                .sum::<f64>()
+        };
+        assert!((area(&r) - area(&m)).abs() < 1e-12 * area(&m));
+        let key = |q: &[f64; 2]| (q[0].to_bits(), q[1].to_bits());
+        let a: std::collections::HashSet<_> = m.nodes.iter().map(key).collect();
+        assert!(
+            r.nodes.iter().all(|q| a.contains(&key(q))),
+            "coordinates not bit-exact"
+        );
     }
 
     #[test]
