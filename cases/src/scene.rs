@@ -396,7 +396,25 @@ pub struct SceneIssue {
 
 impl std::fmt::Display for SceneIssue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "`{}`: {}", self.field, self.message)
+        // Messages that read as a predicate of the field follow it directly.
+        let predicate = [
+            "is ",
+            "= ",
+            "and ",
+            "places ",
+            "lists ",
+            "contains ",
+            "must ",
+            "needs ",
+            "an inflow",
+        ]
+        .iter()
+        .any(|p| self.message.starts_with(p));
+        if predicate {
+            write!(f, "`{}` {}", self.field, self.message)
+        } else {
+            write!(f, "`{}`: {}", self.field, self.message)
+        }
     }
 }
 
