@@ -75,7 +75,51 @@ pub fn seed_meshgen_rows(repeats: usize) -> Vec<MeshgenBenchRow> {
     rows
 }
 
-/// Run the benchmark and format it as a Markdown table.
+/// Median times (s) of remeshing the seed fluid around the 90° capsule's interface
+/// (plain and symmetric), per resolution: `(resolution, fluid nodes, plain s, symmetric s)`.
+pub fn seed_remesh_rows(repeats: usize) -> Vec<(f64, usize, f64, f64)> {
+    let ch = ChannelSpec::centred(100e-6, 50e-6);
+    let p = ParticleSpec {
+        shape: ParticleShape::Capsule {
+            length: 12e-6,
+            radius: 1e-6,
+        },
+        centre: [-20e-6, 0.0],
+        angle: f64::to_radians(90.0),
+    };
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut rows = Vec::new();
+    for &resolution in &[4.5, 9.0, 18.0] {
+        let s = MeshSizing::from_resolution(resolution, 1e-6);
+        let m = mesh_channel_with_particle(&ch, Some(&p), &s, true).expect("seed geometry meshes");
+        let solid = m.solid.as_ref().unwrap();
+        let pts: Vec<[f64; 2]> = m
+            .interface
+            .solid_nodes
+            .iter()
+            .map(|&k| solid.nodes[k])
+            .collect();
+        let (mut plain, mut sym, mut n) = (Vec::new(), Vec::new(), 0);
+        for _ in 0..repeats.max(1) {
+            let t = std::time::Instant::now();
+            let (f, _) =
+                super::channel::mesh_fluid_around_interface(&ch, &pts, &s).expect("remesh");
+            plain.push(t.elapsed().as_secs_f64());
+            n = f.n_nodes();
+            let t = std::time::Instant::now();
+            super::channel::mesh_fluid_around_interface_symmetric(&ch, &pts, &s, 1e-12)
+                .expect("symmetric remesh");
+            sym.push(t.elapsed().as_secs_f64());
+        }
+        rows.push((resolution, n, median(plain), median(sym)));
+    }
+    rows
+}
+
+/// Run the benchmarks and format them as Markdown tables.
 pub fn seed_meshgen_table(repeats: usize) -> String {
     let mut s = String::from(
         "| angle | symmetric | resolution | fluid P2 nodes | fluid elements | solid nodes | interface nodes | min angle (°) | median time (s) |\n|---|---|---|---|---|---|---|---|---|\n",
@@ -93,6 +137,10 @@ pub fn seed_meshgen_table(repeats: usize) -> String {
             r.min_angle_deg,
             r.median_seconds
         );
+    }
+    s += "\n| resolution | fluid P2 nodes | remesh (s) | symmetric remesh (s) |\n|---|---|---|---|\n";
+    for (r, n, a, b) in seed_remesh_rows(repeats) {
+        s += &format!("| {r} | {n} | {a:.4} | {b:.4} |\n");
     }
     s
 }
