@@ -69,6 +69,9 @@ struct State {
     p: Vec<f64>,
     /// Total external load vector (nondimensional) at this state.
     ext: Vec<f64>,
+    /// An initial state (construction, `set_state`, after `solve_static`): its load
+    /// is taken equal to the first step's load and its acceleration made consistent.
+    initial: bool,
 }
 
 /// How one assembly pass weights its terms.
@@ -117,7 +120,6 @@ pub struct HyperelasticSolid {
     trial: State,
     saved: State,
     trial_is_guess: bool,
-    needs_initial_acceleration: bool,
     stats: StepStats,
 }
 
@@ -260,6 +262,7 @@ impl HyperelasticSolid {
             a: vec![0.0; n_u],
             p: vec![0.0; n_p],
             ext: vec![0.0; n_u],
+            initial: true,
         };
         let mut solid = HyperelasticSolid {
             material,
@@ -290,7 +293,6 @@ impl HyperelasticSolid {
             trial: state.clone(),
             saved: state,
             trial_is_guess: false,
-            needs_initial_acceleration: integrator.is_some(),
             stats: StepStats::default(),
             mesh,
             config,
@@ -416,8 +418,8 @@ impl HyperelasticSolid {
         }
         self.accepted.p.iter_mut().for_each(|p| *p = 0.0);
         self.trial = self.accepted.clone();
+        self.accepted.initial = true;
         self.trial_is_guess = false;
-        self.needs_initial_acceleration = self.integrator.is_some();
         Ok(())
     }
 
@@ -679,7 +681,6 @@ impl HyperelasticSolid {
             .collect();
         if self.norm_free(&rhs) == 0.0 {
             self.accepted.a.iter_mut().for_each(|a| *a = 0.0);
-            self.needs_initial_acceleration = false;
             return Ok(());
         }
         self.assemble(
@@ -689,14 +690,18 @@ impl HyperelasticSolid {
                 u_n: &un,
                 af: 0.0,
                 a_alpha: None,
-                c_mass: 1.0,
+                // assemble M/ρ* (O(h²) entries, commensurate with the constraint
+                // blocks) and rescale the solution: a = a'/ρ*
+                c_mass: 1.0 / self.density_nd,
                 mass_only: true,
             },
             true,
         );
         self.factor_and_solve(&mut rhs)?;
-        self.accepted.a.copy_from_slice(&rhs[..self.n_u]);
-        self.needs_initial_acceleration = false;
+        let inv_rho = 1.0 / self.density_nd;
+        for (a, r) in self.accepted.a.iter_mut().zip(&rhs[..self.n_u]) {
+            *a = r * inv_rho;
+        }
         debug!("solid: consistent initial acceleration computed");
         Ok(())
     }
@@ -705,7 +710,11 @@ impl HyperelasticSolid {
     /// (nondimensional), result in `self.trial`.
     fn newton_step(&mut self, dt: f64, ext_new: Vec<f64>) -> Result<(), SolidError> {
         self.stats = StepStats::default();
-        if self.integrator.is_some() && self.needs_initial_acceleration {
+        if self.integrator.is_some() && self.accepted.initial {
+            // The load at t_n of an initial state is unknown to the solver (the
+            // fluid has not been solved there): take the first step's load, so a
+            // constant force is integrated exactly, and make a_n consistent with it.
+            self.accepted.ext = ext_new.clone();
             self.initial_acceleration()?;
         }
         let (am, af, beta, gamma) = self.integrator.unwrap_or((0.0, 0.0, 0.25, 0.5));
@@ -888,6 +897,7 @@ impl HyperelasticSolid {
             a,
             p,
             ext: ext_new,
+            initial: false,
         };
         self.trial_is_guess = true;
         Ok(())
@@ -904,7 +914,7 @@ impl HyperelasticSolid {
         self.trial.v.iter_mut().for_each(|v| *v = 0.0);
         self.accept_step();
         self.accepted.time -= 1.0;
-        self.needs_initial_acceleration = self.integrator.is_some();
+        self.accepted.initial = true;
         Ok(())
     }
 

@@ -41,6 +41,7 @@ pub struct RigidBody {
     trial: RigidState,
     saved: RigidState,
     started: bool,
+    saved_started: bool,
 }
 
 impl RigidBody {
@@ -120,6 +121,7 @@ impl RigidBody {
             trial: RigidState::default(),
             saved: RigidState::default(),
             started: false,
+            saved_started: false,
         })
     }
 
@@ -169,9 +171,11 @@ impl SolidParticipant for RigidBody {
     }
     fn save_state(&mut self) {
         self.saved = self.accepted;
+        self.saved_started = self.started;
     }
     fn restore_state(&mut self) {
         self.accepted = self.saved;
+        self.started = self.saved_started;
     }
     fn solve_step(
         &mut self,
@@ -211,14 +215,11 @@ impl SolidParticipant for RigidBody {
         }
         let (am, af, beta, gamma) = self.coeffs;
         if !self.started {
-            // consistent initial acceleration from gravity only (interface forces at t0 unknown)
-            self.accepted.a = [self.gravity[0], self.gravity[1], 0.0];
-            self.accepted.force = [
-                self.mass * self.gravity[0],
-                self.mass * self.gravity[1],
-                0.0,
-            ];
-            self.started = true;
+            // Initial state: its force is unknown to the solver, take the first
+            // step's (a constant force is then integrated exactly).
+            let t0 = cross * self.accepted.q[2].cos() - dot * self.accepted.q[2].sin();
+            self.accepted.force = [fx, fy, t0];
+            self.accepted.a = [fx / self.mass, fy / self.mass, t0 / self.inertia];
         }
         let n = self.accepted;
         let mut st = n;
@@ -276,6 +277,7 @@ impl SolidParticipant for RigidBody {
     }
     fn accept_step(&mut self) {
         self.accepted = self.trial;
+        self.started = true;
     }
     fn time(&self) -> f64 {
         self.accepted.time
