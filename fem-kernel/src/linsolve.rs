@@ -191,6 +191,8 @@ pub struct SparseSolver {
     max_refinement: usize,
     /// Largest acceptable backward error after refinement.
     accuracy_tolerance: f64,
+    /// Refinement stops once the backward error is below this.
+    refinement_target: f64,
     /// Relative regularisation value δ (LDLᵀ), see [`SparseSolver::with_regularization`].
     reg_delta: f64,
     /// Relative regularisation threshold ε (LDLᵀ), see [`SparseSolver::with_regularization`].
@@ -229,7 +231,8 @@ impl SparseSolver {
             par,
             max_refinement,
             accuracy_tolerance: 1e-8,
-            reg_delta: 1e-8,
+            refinement_target: 1e-12,
+            reg_delta: 1e-10,
             reg_epsilon: 1e-13,
             pattern: None,
             symbolic: Symbolic::None,
@@ -262,7 +265,8 @@ impl SparseSolver {
     /// matrices: `signs[i] = +1` on primal (velocity/displacement) dofs, `−1` on
     /// multiplier (pressure) dofs; `signs.len()` must equal the matrix dimension.
     /// Each solve runs up to 3 steps of iterative refinement against the true
-    /// matrix, stopping when the residual stops improving. A row whose only
+    /// matrix, stopping when the componentwise backward error is ≤ 1e-12 or
+    /// stops improving. A row whose only
     /// nonzero is its diagonal (an eliminated Dirichlet dof, a pinned pressure
     /// with diagonal 1) takes the sign of that diagonal instead of `signs[i]`.
     pub fn signed_ldlt(signs: Vec<i8>, par: Parallelism) -> Self {
@@ -281,6 +285,14 @@ impl SparseSolver {
         self
     }
 
+    /// Refinement stops once the componentwise backward error is at or below
+    /// `target` (default 1e-12, far below any discretisation error; 0 refines
+    /// until the error stops improving or the step limit).
+    pub fn with_refinement_target(mut self, target: f64) -> Self {
+        self.refinement_target = target;
+        self
+    }
+
     /// Largest componentwise backward error accepted after refinement (default
     /// 1e-8); above it `solve_in_place` returns [`LinearSolveError::Inaccurate`]
     /// (the solution is still written to `rhs`). Only checked when refinement is on.
@@ -292,7 +304,10 @@ impl SparseSolver {
     /// Set the LDLᵀ regularisation, relative to the largest Schur-complement
     /// estimate of the multiplier rows (or the largest primal diagonal without
     /// multipliers): pivots of the wrong sign or below `epsilon` are replaced by `±delta`.
-    /// Defaults: `delta = 1e-8`, `epsilon = 1e-13`.
+    /// Defaults: `delta = 1e-10`, `epsilon = 1e-13` (measured on Taylor–Hood
+    /// Stokes at 91k dofs: the first backward error is ≈ 3e-3·δ/1e-6 down to
+    /// δ ≈ 1e-10, below which pivot growth takes over; one refinement step then
+    /// reaches ≈ 1e-13).
     pub fn with_regularization(mut self, delta: f64, epsilon: f64) -> Self {
         self.reg_delta = delta;
         self.reg_epsilon = epsilon;
@@ -707,7 +722,7 @@ impl LinearSolver for SparseSolver {
             // keeps falling (stop at ~machine precision or on stagnation).
             while report.refinement_steps < self.max_refinement
                 && omega.is_finite()
-                && omega > 4.0 * f64::EPSILON
+                && omega > self.refinement_target.max(4.0 * f64::EPSILON)
             {
                 x.copy_from_slice(&r);
                 self.raw_solve(&mut x);
@@ -1121,7 +1136,7 @@ mod tests {
             lu.factorize(&a).unwrap();
             let mut y = b.clone();
             lu.solve_in_place(&a, &mut y).unwrap();
-            assert!(s.last_solve_report().backward_error < 1e-14);
+            assert!(s.last_solve_report().backward_error <= 1e-12);
             // Velocity and pressure blocks compared on their own scales.
             let nu = signs_split(&a);
             for (lo, hi) in [(0, nu), (nu, a.n())] {
@@ -1132,6 +1147,37 @@ mod tests {
                     "nx={nx} block {lo}..{hi}: LDLᵀ vs LU {diff:e} (scale {scale:e})"
                 );
             }
+        }
+    }
+
+    /// Timing probe (not a test of physics): `cargo test --release -p fem-kernel
+    /// probe_taylor_hood -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn probe_taylor_hood_timings() {
+        for (len, mu) in [(1.0, 1.0), (1e-4, 1.0)] {
+            let (a, b, signs) = taylor_hood(100, len, mu, 0.0);
+            let mut s = SparseSolver::signed_ldlt(signs, Parallelism::Sequential);
+            let t = Instant::now();
+            s.factorize(&a).unwrap();
+            let t_f = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            s.factorize(&a).unwrap();
+            let t_r = t.elapsed().as_secs_f64();
+            let mut x = b.clone();
+            let t = Instant::now();
+            s.solve_in_place(&a, &mut x).unwrap();
+            let t_s = t.elapsed().as_secs_f64();
+            let mut y = b.clone();
+            let t = Instant::now();
+            s.raw_solve(&mut y);
+            let t_raw = t.elapsed().as_secs_f64();
+            eprintln!(
+                "n={} len={len}: first {t_f:.4}s refactor {t_r:.4}s solve+refine {t_s:.4}s raw solve {t_raw:.4}s {:?} L nnz {}",
+                a.n(),
+                s.last_solve_report(),
+                s.footprint().factor_nnz
+            );
         }
     }
 }
