@@ -144,6 +144,7 @@ fn run(resolution: f64) {
     let mut motion =
         MeshMotion::new(mesh.clone(), iface.clone(), params, None).expect("mesh motion");
     let t_setup = t.elapsed().as_secs_f64();
+    let (t_setup_asm, t_setup_fac) = motion.extension().setup_seconds();
     let dt = 1e-4;
     let mut t_update = Vec::new();
     let mut t_ext = Vec::new();
@@ -222,6 +223,11 @@ fn run(resolution: f64) {
     println!(
         "| mesh mover setup (assemble + 2 Cholesky, once per reference mesh) | {:.2} |",
         1e3 * t_setup
+    );
+    println!(
+        "| … of which extension assembly {:.2} ms, 2 Cholesky factorisations {:.2} ms | |",
+        1e3 * t_setup_asm,
+        1e3 * t_setup_fac
     );
     println!(
         "| mesh update (extension + quality + mesh velocity) | {:.2} |",

@@ -108,6 +108,8 @@ pub struct HarmonicExtension {
     components: [ComponentOperator; 2],
     /// Element stiffness factors `k_e` (dimensionless).
     stiffness: Vec<f64>,
+    seconds_assembly: f64,
+    seconds_factorisation: f64,
 }
 
 impl std::fmt::Debug for HarmonicExtension {
@@ -174,6 +176,7 @@ impl HarmonicExtension {
 
         // K = Σ_e k_e ∫ ∇Nᵢ·∇Nⱼ (one scalar P2 Laplacian for both components), with
         // the kernel's scalar assembler (degree-4 rule: exact on affine elements).
+        let t_start = std::time::Instant::now();
         let mut assembler = ScalarAssembler::new(mesh, 4);
         let mut k_full = assembler.new_matrix();
         assembler
@@ -232,10 +235,18 @@ impl HarmonicExtension {
                 rhs: vec![0.0; n],
             })
         };
+        let t_assembled = t_start.elapsed().as_secs_f64();
         let components = [build(&fixed_x)?, build(&fixed_y)?];
+        let seconds_assembly = t_assembled;
+        let seconds_factorisation = t_start.elapsed().as_secs_f64() - t_assembled;
+        let tm = components[0].solver.timings();
         tracing::debug!(
             n_nodes = n,
             n_elements = mesh.elements.len(),
+            symbolic_x = tm.symbolic,
+            numeric_x = tm.numeric,
+            seconds_assembly,
+            seconds_factorisation,
             "harmonic extension factorised"
         );
         Ok(HarmonicExtension {
@@ -243,6 +254,8 @@ impl HarmonicExtension {
             interface_nodes: boundary.interface_nodes.clone(),
             components,
             stiffness,
+            seconds_assembly,
+            seconds_factorisation,
         })
     }
 
@@ -254,6 +267,11 @@ impl HarmonicExtension {
     /// Interface nodes in interface order.
     pub fn interface_nodes(&self) -> &[usize] {
         &self.interface_nodes
+    }
+
+    /// Wall-clock seconds of the setup: (assembly incl. pattern, two Cholesky factorisations).
+    pub fn setup_seconds(&self) -> (f64, f64) {
+        (self.seconds_assembly, self.seconds_factorisation)
     }
 
     /// Element stiffening factors `k_e` (dimensionless, ≥ 1).
