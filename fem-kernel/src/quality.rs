@@ -12,6 +12,9 @@
 //! mean the same at every mesh size. Angles are in degrees, areas in the square
 //! of the coordinate unit (m² for SI scenes).
 
+// `!(x > 0.0)` is deliberate throughout: NaN must count as a failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::element::{p2_jacobian, p2_ref_grads};
 use crate::mesh::TriMesh;
 

@@ -69,12 +69,11 @@ impl Topology {
                     }
                     Some(&id) => {
                         let edge = &mut edges[id];
-                        if edge.second.is_some() {
+                        if let Some((second, _)) = edge.second {
                             return Err(format!(
-                                "edge {key:?} is shared by three or more elements ({}, {}, {e}): \
-                                 the mesh is not a manifold",
-                                edge.first.0,
-                                edge.second.unwrap().0
+                                "edge {key:?} is shared by three or more elements ({}, {second}, \
+                                 {e}): the mesh is not a manifold",
+                                edge.first.0
                             ));
                         }
                         if edge.edge_node != el[3 + k] {

@@ -24,6 +24,9 @@
 //!
 //! All lengths in metres (or any consistent unit), angles in radians.
 
+// `!(x > 0.0)` is deliberate throughout: NaN must count as a failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::curve::{discretise_chain, BoundarySegment, Curve, DiscreteChain};
 use super::error::MeshError;
 use super::mirror::{reflect_about_horizontal, MirroredMesh};

@@ -20,6 +20,9 @@
 //! Input angles between consecutive loop edges below ~60° cannot be improved by
 //! refinement (the min angle there stays the input angle).
 
+// `!(x > 0.0)` is deliberate throughout: NaN must count as a failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use std::collections::{HashMap, HashSet};
 
 use spade::handles::{FixedFaceHandle, InnerTag};
@@ -394,7 +397,7 @@ pub fn mesh_planar_domain(
         for (k, h) in he.iter().enumerate() {
             let (i0, i1) = EDGE_CORNERS[k];
             let u = h.as_undirected().fix().index();
-            let other_side_kept = h.rev().face().as_inner().is_some_and(|g| kept(g));
+            let other_side_kept = h.rev().face().as_inner().is_some_and(kept);
             let loop_edge = if h.is_constraint_edge() {
                 let (sa, sb) = (t[i0], t[i1]);
                 loop_edge_of.get(&(sa.min(sb), sa.max(sb))).copied()
