@@ -126,7 +126,7 @@ pub enum RelativeTo {
     Value,
     /// `‖H(x)_b − x_b,previous window‖`: the change over the window. Stays meaningful for
     /// accumulated quantities such as displacement (our default for displacement blocks).
-        WindowIncrement,
+    WindowIncrement,
     /// The largest `‖H(x)_b‖` seen so far in the run: for quantities that may pass through
     /// zero (a free particle at terminal velocity feels near-zero net nodal forces).
     RunningMax,
@@ -142,9 +142,13 @@ impl ConvergenceCriterion {
         }
     }
 
-        /// Relative limit against the largest value seen in the run.
+    /// Relative limit against the largest value seen in the run.
     pub fn relative_running_max(limit: f64) -> Self {
-        Self { relative: limit, absolute: 0.0, relative_to: RelativeTo::RunningMax }
+        Self {
+            relative: limit,
+            absolute: 0.0,
+            relative_to: RelativeTo::RunningMax,
+        }
     }
 
     /// Relative limit against the window increment.
@@ -164,6 +168,8 @@ impl ConvergenceCriterion {
 
     /// Whether `residual_norm` passes given the norm of the reference.
     pub fn is_met(&self, residual_norm: f64, reference_norm: f64) -> bool {
-        residual_norm <= self.absolute || residual_norm <= self.relative * reference_norm
+        residual_norm.is_finite()
+            && (residual_norm <= self.absolute
+                || (reference_norm.is_finite() && residual_norm <= self.relative * reference_norm))
     }
 }

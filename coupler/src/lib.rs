@@ -26,6 +26,7 @@ pub mod layout;
 pub mod linalg;
 pub mod participant;
 pub mod scheme;
+pub mod study;
 pub mod synthetic;
 pub mod transport;
 

@@ -65,6 +65,9 @@ pub struct CouplingConfig {
     /// Criterion on the force residual (N/m), parallel-implicit only. Default relative 1e-6 of
     /// the largest force norm of the run, absolute 1e-18 N/m.
     pub force_convergence: ConvergenceCriterion,
+    /// A window stops early as not converged when a residual block exceeds this factor times
+    /// the larger of its first two iteration norms (divergence; default 1e8).
+    pub divergence_factor: f64,
     /// Extrapolation order of the initial guess (0 or 1).
     pub extrapolation_order: usize,
     /// Geometry coupling.
@@ -79,6 +82,7 @@ impl Default for CouplingConfig {
             min_iterations: 1,
             displacement_convergence: ConvergenceCriterion::relative_increment(1e-6).with_absolute(1e-15),
             force_convergence: ConvergenceCriterion::relative_running_max(1e-6).with_absolute(1e-18),
+            divergence_factor: 1e8,
             extrapolation_order: 1,
             geometry: GeometryCoupling::Implicit,
         }
@@ -254,7 +258,9 @@ fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool),
 fn expect_velocity(r: Reply, n: usize) -> Result<Vec<f64>, CouplingError> {
     match r {
         Reply::Velocity { velocity } if velocity.len() == n => Ok(velocity),
-        other => Err(CouplingError::Transport(format!("solid: expected an interface velocity of length {n}, got {other:?}"))),
+        other => Err(CouplingError::Transport(format!(
+            "solid: expected an interface velocity of length {n}, got {other:?}"
+        ))),
     }
 }
 
@@ -546,7 +552,10 @@ impl Coupler {
             let d = &x[..n];
             let velocity = match self
                 .solid
-                .call(Request::SolidVelocity { dt, displacement: d.to_vec() })
+                .call(Request::SolidVelocity {
+                    dt,
+                    displacement: d.to_vec(),
+                })
                 .and_then(|r| expect_velocity(r, n))
             {
                 Ok(v) => v,
@@ -619,6 +628,14 @@ impl Coupler {
             // Convergence per block.
             let r: Vec<f64> = x_tilde.iter().zip(&x).map(|(a, b)| a - b).collect();
             let norms = self.layout.block_norms(&r);
+            if !norms.iter().all(|v| v.is_finite()) {
+                let e = CouplingError::NonFinite {
+                    window: self.window,
+                    iteration: it,
+                    what: "residual norm (overflow: the coupling iteration diverged)".into(),
+                };
+                return Err(self.fail_window(e));
+            }
             let mut rel = Vec::with_capacity(norms.len());
             let mut all_met = true;
             for (b, block) in self.layout.blocks().iter().enumerate() {
@@ -649,6 +666,13 @@ impl Coupler {
                 all_met &= crit.is_met(norms[b], reference);
             }
             debug!(window = self.window, iteration = it, residuals = ?norms, relative = ?rel, "coupling iteration");
+            // Divergence guard from the third iteration on, against the larger of the first two
+            // residuals of each block (the very first may be exactly zero, e.g. a solid at rest).
+            let diverged = report.residual_norms.len() >= 2
+                && norms.iter().enumerate().any(|(b, v)| {
+                    let reference = report.residual_norms[0][b].max(report.residual_norms[1][b]);
+                    reference > 0.0 && *v > self.config.divergence_factor * reference
+                });
             report.residual_norms.push(norms.clone());
             report.relative_residuals.push(rel);
             report.iterations = it;
@@ -681,6 +705,18 @@ impl Coupler {
                 );
                 self.last_report = Some(report.clone());
                 return Ok(report);
+            }
+            if diverged {
+                report.seconds.wall = wall0.elapsed().as_secs_f64();
+                warn!(window = self.window, iteration = it, residuals = ?last_norms, "coupling iteration diverged");
+                self.last_report = Some(report);
+                let e = CouplingError::NotConverged {
+                    window: self.window,
+                    time: self.time,
+                    iterations: it,
+                    residual_norms: last_norms,
+                };
+                return Err(self.fail_window(e));
             }
             let t_acc = Instant::now();
             let info = self.acceleration.accelerate(&x, &x_tilde, &mut x_next);

@@ -405,9 +405,13 @@ impl SolidParticipant for SyntheticSolid {
     fn reference_interface_coords(&self) -> Vec<f64> {
         self.model.coords.clone()
     }
-        fn interface_velocity(&self, dt: f64, d: &[f64]) -> Result<Vec<f64>, ParticipantError> {
+    fn interface_velocity(&self, dt: f64, d: &[f64]) -> Result<Vec<f64>, ParticipantError> {
         if d.len() != self.model.dim() {
-            return Err(ParticipantError(format!("interface displacement has {} entries, expected {}", d.len(), self.model.dim())));
+            return Err(ParticipantError(format!(
+                "interface displacement has {} entries, expected {}",
+                d.len(),
+                self.model.dim()
+            )));
         }
         Ok(d.iter().zip(&self.w_n).map(|(a, b)| (a - b) / dt).collect())
     }

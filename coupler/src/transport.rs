@@ -36,7 +36,7 @@ pub enum Request {
         displacement: Vec<f64>,
         velocity: Vec<f64>,
     },
-        /// Solid only: the velocity its integrator assigns to an end-of-window displacement (m).
+    /// Solid only: the velocity its integrator assigns to an end-of-window displacement (m).
     SolidVelocity { dt: f64, displacement: Vec<f64> },
     /// Solid only: solve with interface forces (N/m).
     SolidIteration { dt: f64, forces: Vec<f64> },
@@ -64,7 +64,7 @@ pub enum Reply {
         flow_seconds: f64,
         remeshed: bool,
     },
-        /// Motion with the solve time, s.
+    /// Motion with the solve time, s.
     Motion { motion: InterfaceMotion, seconds: f64 },
     /// Interface velocity, m/s (answer to `SolidVelocity`).
     Velocity { velocity: Vec<f64> },
@@ -235,7 +235,7 @@ pub fn dispatch_fluid<P: FluidParticipant + ?Sized>(p: &mut P, request: Request)
                 Err(e) => failed(format!("flow solve: {e}")),
             }
         }
-                Request::SolidIteration { .. } | Request::SolidVelocity { .. } => {
+        Request::SolidIteration { .. } | Request::SolidVelocity { .. } => {
             failed("a solid request was sent to the fluid participant")
         }
         Request::Shutdown => return None,
@@ -260,7 +260,10 @@ pub fn dispatch_solid<P: SolidParticipant + ?Sized>(p: &mut P, request: Request)
         Request::Restore => done(p.restore(), t0),
         Request::AcceptWindow => done(p.accept_window(), t0),
         Request::SolidIteration { dt, forces } => match p.solve(dt, &forces) {
-                        Ok(motion) => Reply::Motion { motion, seconds: t0.elapsed().as_secs_f64() },
+            Ok(motion) => Reply::Motion {
+                motion,
+                seconds: t0.elapsed().as_secs_f64(),
+            },
             Err(e) => failed(e),
         },
         Request::SolidVelocity { dt, displacement } => match p.interface_velocity(dt, &displacement) {

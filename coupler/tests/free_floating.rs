@@ -22,11 +22,21 @@ fn model() -> Arc<FreeFloatingModel> {
 }
 
 fn coupler_with(m: &Arc<FreeFloatingModel>, scheme: SchemeKind, acc: Box<dyn Acceleration>, threaded: bool) -> Coupler {
-    let config = CouplingConfig { scheme, max_iterations: 60, ..Default::default() };
+    let config = CouplingConfig {
+        scheme,
+        max_iterations: 60,
+        ..Default::default()
+    };
     let (f, s) = if threaded {
-        (ParticipantLink::spawn_fluid(SyntheticFluid::new(m.clone())), ParticipantLink::spawn_solid(SyntheticSolid::new(m.clone())))
+        (
+            ParticipantLink::spawn_fluid(SyntheticFluid::new(m.clone())),
+            ParticipantLink::spawn_solid(SyntheticSolid::new(m.clone())),
+        )
     } else {
-        (ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())), ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())))
+        (
+            ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
+            ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())),
+        )
     };
     Coupler::new(config, f, s, acc).expect("valid coupler")
 }
@@ -67,7 +77,12 @@ fn plain_dn_gains_match_design_estimates() {
 fn iqn_ils_converges_every_window_and_matches_monolithic() {
     let m = model();
     let dt = 1e-4;
-    let mut c = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
+    let mut c = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+        true,
+    );
     let its = run(&mut c, dt, 20).expect("IQN-ILS must converge every window");
     println!("IQN-ILS iterations per window: {its:?}");
     let reference = monolithic(&m, dt, 20);
@@ -75,7 +90,11 @@ fn iqn_ils_converges_every_window_and_matches_monolithic() {
     assert!(rel_diff(&c.state().displacement, &reference) < 1e-5);
     // Reuse: after the first windows the learned rigid modes make windows cheap.
     let late: f64 = its[10..].iter().sum::<usize>() as f64 / 10.0;
-    assert!(late < its[0] as f64, "reuse must cut iterations: first {} late mean {late}", its[0]);
+    assert!(
+        late < its[0] as f64,
+        "reuse must cut iterations: first {} late mean {late}",
+        its[0]
+    );
     // The particle moves at roughly the slip velocity (drag-dominated): sanity of the model.
     let mean_x: f64 = c.state().displacement.iter().step_by(2).sum::<f64>() / 32.0;
     let u = mean_x / (20.0 * dt);
@@ -85,10 +104,22 @@ fn iqn_ils_converges_every_window_and_matches_monolithic() {
 #[test]
 fn constant_relaxation_fails_and_reports_not_converged() {
     let m = model();
-    let mut c = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(ConstantRelaxation::new(0.5)), false);
+    let mut c = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(ConstantRelaxation::new(0.5)),
+        false,
+    );
     match c.advance(1e-4) {
-        Err(CouplingError::NotConverged { iterations, .. }) => assert_eq!(iterations, 60),
-        Err(CouplingError::NonFinite { .. }) => {}
+        // Stops early on divergence (residual > 1e8 × the first one) or at the cap.
+        Err(CouplingError::NotConverged {
+            iterations,
+            residual_norms,
+            ..
+        }) => {
+            assert!(iterations <= 60);
+            println!("constant 0.5: stopped after {iterations} iterations, residual {residual_norms:?}");
+        }
         other => panic!("constant relaxation 0.5 with rigid gain 43 must fail, got {other:?}"),
     }
     assert_eq!(c.window(), 0, "a failed window is not advanced");
@@ -104,11 +135,19 @@ fn rigid_mode_correction_converges_where_plain_aitken_struggles() {
     let its = run(&mut c, dt, 10).expect("rigid-mode correction must converge");
     println!("rigid-mode correction iterations: {its:?}");
     assert!(rel_diff(&c.state().displacement, &monolithic(&m, dt, 10)) < 1e-5);
-    let mut a = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(Aitken::new(AitkenConfig::default())), false);
+    let mut a = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(Aitken::new(AitkenConfig::default())),
+        false,
+    );
     let aitken = run(&mut a, dt, 10);
     println!("Aitken: {aitken:?}");
     if let Ok(ait) = aitken {
-        assert!(ait.iter().sum::<usize>() > its.iter().sum::<usize>(), "the deliberate rigid-mode treatment must beat Aitken");
+        assert!(
+            ait.iter().sum::<usize>() > its.iter().sum::<usize>(),
+            "the deliberate rigid-mode treatment must beat Aitken"
+        );
     }
 }
 
@@ -116,8 +155,18 @@ fn rigid_mode_correction_converges_where_plain_aitken_struggles() {
 fn serial_and_parallel_reach_the_same_fixed_point() {
     let m = model();
     let dt = 1e-4;
-    let mut serial = coupler_with(&m, SchemeKind::SerialImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
-    let mut parallel = coupler_with(&m, SchemeKind::ParallelImplicit, Box::new(IqnIls::new(IqnIlsConfig::default())), true);
+    let mut serial = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+        true,
+    );
+    let mut parallel = coupler_with(
+        &m,
+        SchemeKind::ParallelImplicit,
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+        true,
+    );
     let mut s_its = run(&mut serial, dt, 1).unwrap();
     // Force scale: the first window (the particle accelerates; later the net forces decay
     // towards zero at terminal velocity, so a relative comparison would be meaningless).
@@ -129,8 +178,18 @@ fn serial_and_parallel_reach_the_same_fixed_point() {
     assert!(rel_diff(&serial.state().displacement, &reference) < 1e-5);
     assert!(rel_diff(&parallel.state().displacement, &reference) < 1e-5);
     assert!(rel_diff(&parallel.state().displacement, &serial.state().displacement) < 1e-5);
-    let df: Vec<f64> = parallel.state().forces.iter().zip(&serial.state().forces).map(|(a, b)| a - b).collect();
-    assert!(norm(&df) < 1e-4 * force_scale, "force difference {:e} vs scale {force_scale:e}", norm(&df));
+    let df: Vec<f64> = parallel
+        .state()
+        .forces
+        .iter()
+        .zip(&serial.state().forces)
+        .map(|(a, b)| a - b)
+        .collect();
+    assert!(
+        norm(&df) < 1e-4 * force_scale,
+        "force difference {:e} vs scale {force_scale:e}",
+        norm(&df)
+    );
 }
 
 #[test]
@@ -139,7 +198,10 @@ fn geometry_coupling_calls_mesh_hook_per_iteration_or_per_window() {
     for (geometry, per_iteration) in [(GeometryCoupling::Implicit, true), (GeometryCoupling::Lagged, false)] {
         let fluid = SyntheticFluid::new(m.clone());
         let counter = fluid.mesh_move_counter();
-        let config = CouplingConfig { geometry, ..Default::default() };
+        let config = CouplingConfig {
+            geometry,
+            ..Default::default()
+        };
         let mut c = Coupler::new(
             config,
             ParticipantLink::spawn_fluid(fluid),
@@ -163,7 +225,10 @@ fn failed_window_restores_participants_and_can_be_retried() {
     // the caller sees NotConverged, the window is not advanced, and the participants are back
     // at t = 0, so a retry (with a larger cap, or a smaller dt) gives the monolithic step from rest.
     let m = model();
-    let config = CouplingConfig { max_iterations: 3, ..Default::default() };
+    let config = CouplingConfig {
+        max_iterations: 3,
+        ..Default::default()
+    };
     let mut c = Coupler::new(
         config,
         ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
@@ -171,7 +236,10 @@ fn failed_window_restores_participants_and_can_be_retried() {
         Box::new(IqnIls::new(IqnIlsConfig::default())),
     )
     .unwrap();
-    assert!(matches!(c.advance(1e-3), Err(CouplingError::NotConverged { iterations: 3, .. })));
+    assert!(matches!(
+        c.advance(1e-3),
+        Err(CouplingError::NotConverged { iterations: 3, .. })
+    ));
     assert_eq!((c.window(), c.time()), (0, 0.0));
     assert!(!c.last_report().unwrap().converged);
     c.set_max_iterations(60).unwrap();

@@ -23,7 +23,14 @@ fn history(mut c: Coupler) -> (Vec<Vec<f64>>, Vec<usize>) {
     for _ in 0..WINDOWS {
         let r = c.advance(DT).expect("window converges");
         its.push(r.iterations);
-        h.push(c.state().displacement.iter().chain(&c.state().forces).copied().collect());
+        h.push(
+            c.state()
+                .displacement
+                .iter()
+                .chain(&c.state().forces)
+                .copied()
+                .collect(),
+        );
     }
     c.shutdown();
     (h, its)
@@ -32,7 +39,14 @@ fn history(mut c: Coupler) -> (Vec<Vec<f64>>, Vec<usize>) {
 fn spawn(role: &str, listener: &TcpListener) -> Child {
     let addr = listener.local_addr().unwrap();
     Command::new(env!("CARGO_BIN_EXE_coupler-serve-synthetic"))
-        .args(["--role", role, "--connect", &addr.to_string(), "--nodes", &NODES.to_string()])
+        .args([
+            "--role",
+            role,
+            "--connect",
+            &addr.to_string(),
+            "--nodes",
+            &NODES.to_string(),
+        ])
         .spawn()
         .expect("spawn participant process")
 }
@@ -54,7 +68,10 @@ fn wait(mut child: Child) -> bool {
 #[test]
 fn two_processes_over_loopback_match_threaded_run() {
     for scheme in [SchemeKind::SerialImplicit, SchemeKind::ParallelImplicit] {
-        let config = CouplingConfig { scheme, ..Default::default() };
+        let config = CouplingConfig {
+            scheme,
+            ..Default::default()
+        };
         let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(NODES)));
         let threaded = Coupler::new(
             config.clone(),

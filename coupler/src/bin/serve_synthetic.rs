@@ -12,7 +12,12 @@ use coupler::transport::{connect_and_serve_fluid, connect_and_serve_solid};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
-    let get = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let get = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
     let Some(role) = get("--role") else {
         eprintln!("missing --role fluid|solid");
         return ExitCode::from(2);
