@@ -91,6 +91,8 @@ pub struct FluidSolver {
     solution: Vec<f64>,
     u_n: Vec<[f64; 2]>,
     u_nm1: Option<Vec<[f64; 2]>>,
+    /// Extrapolated velocity for the explicit ALE term.
+    u_star: Vec<[f64; 2]>,
     dt_prev: Option<f64>,
     last_dt: Option<f64>,
     body_force: Option<BodyForce>,
@@ -179,6 +181,7 @@ impl FluidSolver {
             solution: vec![0.0; dofs.n_dofs()],
             u_n: vec![[0.0; 2]; n_nodes],
             u_nm1: None,
+            u_star: Vec::new(),
             dt_prev: None,
             last_dt: None,
             body_force: None,
@@ -467,6 +470,29 @@ impl FluidSolver {
         Ok(())
     }
 
+    /// Set the current velocity (m/s per node) as the initial condition: the BDF
+    /// history restarts (the next step is BDF1).
+    pub fn set_initial_velocity(&mut self, velocity: &[[f64; 2]]) -> Result<(), FluidError> {
+        let n = self.mesh.n_nodes();
+        if velocity.len() != n {
+            return Err(FluidError::Dimension {
+                field: "velocity",
+                expected: n,
+                got: velocity.len(),
+            });
+        }
+        check_finite("velocity", velocity)?;
+        let u0 = self.params.velocity_scale;
+        self.u_n = velocity.iter().map(|w| [w[0] / u0, w[1] / u0]).collect();
+        for (k, v) in self.u_n.iter().enumerate() {
+            self.solution[2 * k] = v[0];
+            self.solution[2 * k + 1] = v[1];
+        }
+        self.u_nm1 = None;
+        self.dt_prev = None;
+        Ok(())
+    }
+
     /// Replace the potential boundary data (e.g. φ0 = E·L for a new window length).
     pub fn set_electric_boundary(
         &mut self,
@@ -700,6 +726,22 @@ impl FluidSolver {
                     .mesh_velocity
                     .iter()
                     .any(|w| w[0] != 0.0 || w[1] != 0.0);
+            if explicit_ale {
+                // (u_mesh·∇)u taken explicitly at u* = uⁿ (BDF1) or the second-order
+                // extrapolation (1+ω)uⁿ − ωuⁿ⁻¹ (BDF2), keeping the matrix symmetric.
+                let dt = dt.expect("inertia has a step");
+                self.u_star = match (self.options.time_scheme, &self.u_nm1, self.dt_prev) {
+                    (TimeScheme::Bdf2, Some(um), Some(dtp)) => {
+                        let w = dt / dtp;
+                        self.u_n
+                            .iter()
+                            .zip(um)
+                            .map(|(a, b)| [(1.0 + w) * a[0] - w * b[0], (1.0 + w) * a[1] - w * b[1]])
+                            .collect()
+                    }
+                    _ => self.u_n.clone(),
+                };
+            }
             self.solve_stokes(mass_coef, history.as_deref(), explicit_ale, &g)?;
         }
         self.normalise_pressure();
@@ -744,7 +786,7 @@ impl FluidSolver {
             let wm = explicit_ale.then(|| {
                 let w = gather(&self.mesh_velocity, &el);
                 let w: [[f64; 2]; 6] = std::array::from_fn(|i| [re * w[i][0], re * w[i][1]]);
-                (w, gather(&self.u_n, &el))
+                (w, gather(&self.u_star, &el))
             });
             let conv = uk_nodes.as_ref().map(|uk| {
                 let u = gather(uk, &el);

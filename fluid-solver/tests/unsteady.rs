@@ -1,0 +1,115 @@
+//! Time integration of ρ ∂u/∂t = μ∇²u − ∇p: the decaying shear mode
+//! u = (e^{−π²νt} sin πy, 0), p = 0 between no-slip walls y = 0, 1 with
+//! normal-flow zero-pressure openings (the mode satisfies both exactly).
+//! BDF1 must converge at order 1 and BDF2 at order 2 in Δt (Hairer–Wanner);
+//! the P2 spatial error (ny = 16) is far below the temporal errors measured.
+//! On a moving mesh (ALE, nodes sliding in y) the same orders must hold.
+
+mod common;
+
+use std::f64::consts::PI;
+
+use fem_kernel::meshgen::structured::rectangle;
+use fluid_solver::*;
+
+fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool) -> f64 {
+    let mesh = common::rename_parts(
+        rectangle([0.0, 0.0], 0.5, 1.0, 4, 16).unwrap(),
+        [
+            ("left", "inlet"),
+            ("right", "outlet"),
+            ("bottom", "wall_bottom"),
+            ("top", "wall_top"),
+        ],
+    );
+    let params = FluidParams {
+        density: 1.0,
+        viscosity: 1.0,
+        permittivity: 0.0,
+        zeta_particle: 0.0,
+        zeta_wall: 0.0,
+        length_scale: 1.0,
+        velocity_scale: 1.0,
+    };
+    let mut bc = FlowBoundaryConditions::seed_channel();
+    bc.parts.retain(|(n, _)| n != "interface");
+    let options = FluidSolverOptions {
+        time_scheme: scheme,
+        ..Default::default()
+    };
+    let effects = FluidEffects {
+        fluid_inertia: true,
+        ..Default::default()
+    };
+    let mut s = FluidSolver::new(mesh.clone(), vec![], params, effects, bc, None, options).unwrap();
+    let u0: Vec<[f64; 2]> = mesh
+        .nodes
+        .iter()
+        .map(|x| [(PI * x[1]).sin(), 0.0])
+        .collect();
+    s.set_initial_velocity(&u0).unwrap();
+    let steps = (t_end / dt).round() as usize;
+    let (amp, omega) = (0.15, 2.0 * PI / t_end);
+    let reference = mesh.nodes.clone();
+    let mut current = mesh.nodes.clone();
+    for n in 0..steps {
+        if moving {
+            // ALE: nodes slide in y, y = Y + A sin(πY) sin(ωt); walls stay put
+            let t = (n + 1) as f64 * dt;
+            let w: Vec<[f64; 2]> = reference
+                .iter()
+                .map(|x| [0.0, amp * (PI * x[1]).sin() * omega * (omega * t).cos()])
+                .collect();
+            current = reference
+                .iter()
+                .map(|x| [x[0], x[1] + amp * (PI * x[1]).sin() * (omega * t).sin()])
+                .collect();
+            s.set_mesh_motion(&current, &w).unwrap();
+        }
+        s.solve_flow(dt, &[]).unwrap();
+        s.accept_step();
+    }
+    let decay = (-PI * PI * t_end).exp();
+    current
+        .iter()
+        .zip(s.velocity())
+        .map(|(x, u)| (u[0] - decay * (PI * x[1]).sin()).abs().max(u[1].abs()))
+        .fold(0.0, f64::max)
+        / decay
+}
+
+#[test]
+fn bdf1_and_bdf2_converge_at_their_orders() {
+    orders(false);
+}
+
+/// The same mode on a mesh whose nodes oscillate in y (one period over the run):
+/// the explicit ALE term (u_mesh·∇)u* with second-order extrapolation keeps both orders.
+#[test]
+fn bdf_orders_hold_on_a_moving_mesh() {
+    orders(true);
+}
+
+fn orders(moving: bool) {
+    let t_end = 0.2;
+    for (scheme, order, dts) in [
+        (TimeScheme::Bdf1, 1.0, [0.02, 0.01, 0.005]),
+        (TimeScheme::Bdf2, 2.0, [0.02, 0.01, 0.005]),
+    ] {
+        let e: Vec<f64> = dts
+            .iter()
+            .map(|&dt| error_at_end(scheme, dt, t_end, moving))
+            .collect();
+        for i in 0..3 {
+            println!(
+                "{scheme:?} dt = {:.4}: max relative error {:.3e}",
+                dts[i], e[i]
+            );
+        }
+        for i in 1..3 {
+            let rate = (e[i - 1] / e[i]).log2();
+            println!("{scheme:?} rate {rate:.2}");
+            assert!(rate > order - 0.15, "{scheme:?} rate {rate} below {order}");
+        }
+    }
+}
