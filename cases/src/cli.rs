@@ -89,6 +89,10 @@ pub enum Command {
         /// Overwrite existing member folders.
         #[arg(long)]
         force: bool,
+        /// Stop every member at this simulated time, s (a preview; the picture then shows
+        /// that time instead of the seed's).
+        #[arg(long)]
+        end: Option<f64>,
         /// No progress bars.
         #[arg(long, short)]
         quiet: bool,
@@ -244,8 +248,9 @@ pub fn main() -> i32 {
             n,
             out,
             force,
+            end,
             quiet,
-        } => crate::figures::figure(n, out, force, quiet),
+        } => crate::figures::figure(n, out, force, end, quiet),
         Command::Bench { scene, end } => {
             let s = match load_scene(scene.as_deref()) {
                 Ok(s) => s,

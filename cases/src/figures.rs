@@ -42,7 +42,7 @@ fn final_outline(dir: &Path) -> Option<Vec<[f64; 2]>> {
 }
 
 /// Runs figure `n`; returns the exit code.
-pub fn figure(n: u32, out: Option<PathBuf>, force: bool, quiet: bool) -> i32 {
+pub fn figure(n: u32, out: Option<PathBuf>, force: bool, end: Option<f64>, quiet: bool) -> i32 {
     let fail = |m: String| {
         eprintln!("error: {m}");
         crate::cli::EXIT_INPUT
@@ -54,7 +54,13 @@ pub fn figure(n: u32, out: Option<PathBuf>, force: bool, quiet: bool) -> i32 {
     let mut members: Vec<(String, Scene)> = Vec::new();
     for s in &shipped {
         match s.parse() {
-            Ok(sc) => {
+            Ok(mut sc) => {
+                if let Some(e) = end {
+                    if !(e > 0.0 && e.is_finite()) {
+                        return fail(format!("--end = {e} must be > 0 (s)"));
+                    }
+                    truncate(&mut sc, e);
+                }
                 if let Some(i) = sc.validate().first() {
                     return fail(format!("{}.toml: {i}", s.name));
                 }
@@ -356,5 +362,27 @@ fn draw(n: u32, members: &[(String, Scene)], out: &Path) -> Result<(), String> {
             }
             Ok(())
         }
+    }
+}
+
+/// Shortens a scene to end at `end` (s): output interval and picture times clipped to it.
+pub fn truncate(sc: &mut Scene, end: f64) {
+    if end >= sc.time.end {
+        return;
+    }
+    sc.time.end = end;
+    sc.time.step = sc.time.step.min(end);
+    if let Some(o) = sc.time.output_interval {
+        sc.time.output_interval = Some(o.min(end));
+    }
+    if let Some(m) = sc.time.min_step {
+        sc.time.min_step = Some(m.min(sc.time.step));
+    }
+    sc.output.outline_times.retain(|t| *t < end);
+    sc.output.outline_times.push(end);
+    let had_flow = !sc.output.flow_field_times.is_empty();
+    sc.output.flow_field_times.retain(|t| *t <= end);
+    if had_flow && sc.output.flow_field_times.is_empty() {
+        sc.output.flow_field_times.push(end);
     }
 }

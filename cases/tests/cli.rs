@@ -417,3 +417,72 @@ fn killed_after_first_checkpoint_and_resumed_matches() {
     assert!(stderr(&o).contains("scene differs"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `ekfsi sweep` runs one member per value (rigid particle, two values) and writes a summary
+/// whose rows follow the values; a faster-moving member comes from the stronger field.
+#[test]
+fn sweep_writes_member_folders_and_summary() {
+    let dir = scratch("sweep");
+    std::fs::write(dir.join("s.toml"), quick_scene(true, 2, 0)).unwrap();
+    let o = ekfsi(
+        &[
+            "sweep",
+            "s.toml",
+            "--vary",
+            "electrokinetics.field_strength=5e3,10e3",
+            "--out",
+            "sw",
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(dir.join("sw/summary.csv")).unwrap();
+    let rows: Vec<Vec<String>> = summary
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|s| s.to_string()).collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{summary}");
+    assert!(rows.iter().all(|r| r[1] == "ok"), "{summary}");
+    for f in [
+        "field_strength=5e3/series.csv",
+        "field_strength=10e3/series.csv",
+    ] {
+        assert!(dir.join("sw").join(f).exists(), "missing {f}");
+    }
+    // Smoluchowski: the rigid particle's speed scales with E (up column), ratio ~2.
+    let up: Vec<f64> = rows.iter().map(|r| r[5].parse().unwrap()).collect();
+    assert!(up[1] / up[0] > 1.8 && up[1] / up[0] < 2.2, "{up:?}");
+    // Existing sweep folder without --force.
+    let o = ekfsi(
+        &[
+            "sweep",
+            "s.toml",
+            "--vary",
+            "electrokinetics.field_strength=5e3",
+            "--out",
+            "sw",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `ekfsi figure 3 --end` (a preview of seed fig. 3: nearly rigid circles at three
+/// confinements) runs its members and writes the picture and summary.
+#[test]
+fn figure_preview_writes_picture() {
+    let dir = scratch("figure");
+    let o = ekfsi(
+        &["figure", "3", "--end", "2e-4", "--out", "f3", "--quiet"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("f3/fig3.png").exists());
+    let csv = std::fs::read_to_string(dir.join("f3/figure.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.contains(",ok,")), "{csv}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
