@@ -2,7 +2,7 @@
 //! Element quality itself (angles, relative `det J`, inversion) is the kernel's
 //! [`fem_kernel::quality`]; this module only adds what the area-conservation checks need.
 
-use fem_kernel::element::{p2_jacobian, p2_ref_grads};
+use fem_kernel::element::{p2_jacobian, p2_ref_grads, P2Element};
 use fem_kernel::mesh::TriMesh;
 
 /// Area of the isoparametric P2 element (exact: `det J` is quadratic, so a
@@ -28,6 +28,40 @@ pub fn p2_mesh_area(mesh: &TriMesh, coords: &[[f64; 2]]) -> f64 {
         .iter()
         .map(|c| p2_element_area(&std::array::from_fn(|i| coords[c[i]])))
         .sum()
+}
+
+/// `∫_{Ω_e} ∇·w dx` of the P2 field `w` (m/s) over every element of `mesh` at node
+/// coordinates `coords` (m), i.e. the rate of change of the element's area that the
+/// velocity `w` implies (m²/s per unit depth). Degree-4 rule.
+pub fn element_divergence_integrals(
+    mesh: &TriMesh,
+    coords: &[[f64; 2]],
+    w: &[[f64; 2]],
+) -> Vec<f64> {
+    let mut el = P2Element::new(4);
+    mesh.elements
+        .iter()
+        .map(|c| {
+            el.reinit(&std::array::from_fn(|i| coords[c[i]]));
+            let mut s = 0.0;
+            for q in 0..el.n_q() {
+                let mut div = 0.0;
+                for i in 0..6 {
+                    div += w[c[i]][0] * el.dn[q][i][0] + w[c[i]][1] * el.dn[q][i][1];
+                }
+                s += div * el.jxw[q];
+            }
+            s
+        })
+        .collect()
+}
+
+/// Element areas (m²) of `mesh` at `coords` (exact P2 areas).
+pub fn element_areas(mesh: &TriMesh, coords: &[[f64; 2]]) -> Vec<f64> {
+    mesh.elements
+        .iter()
+        .map(|c| p2_element_area(&std::array::from_fn(|i| coords[c[i]])))
+        .collect()
 }
 
 #[cfg(test)]

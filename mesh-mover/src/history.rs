@@ -51,6 +51,20 @@ impl PositionHistory {
         self.previous_dt = dt;
     }
 
+    /// Coefficients `(a, c)` (1/s) of the BDF derivative written with differences,
+    /// `ẏ ≈ a (yⁿ⁺¹ − yⁿ) + c (yⁿ⁻¹ − yⁿ)`, for a step `dt` (s): BDF1 `(1/dt, 0)`;
+    /// BDF2 `((1+2ω)/((1+ω)dt), ω²/((1+ω)dt))`, `ω = dt/Δtₙ₋₁`. BDF2 falls back to
+    /// BDF1 while only one level exists.
+    pub fn bdf_coefficients(&self, scheme: MeshVelocityScheme, dt: f64) -> (f64, f64) {
+        match scheme {
+            MeshVelocityScheme::Bdf2 if self.levels.len() > 1 && self.previous_dt > 0.0 => {
+                let w = dt / self.previous_dt;
+                ((1.0 + 2.0 * w) / (1.0 + w) / dt, w * w / (1.0 + w) / dt)
+            }
+            _ => (1.0 / dt, 0.0),
+        }
+    }
+
     /// Mesh velocity (m/s) of the candidate positions `x_new` reached after `dt` (s).
     pub fn velocity(
         &self,
@@ -60,25 +74,13 @@ impl PositionHistory {
         out: &mut [[f64; 2]],
     ) {
         let xn = &self.levels[0];
-        match (scheme, self.levels.get(1)) {
-            (MeshVelocityScheme::Bdf2, Some(xm)) if self.previous_dt > 0.0 => {
-                let w = dt / self.previous_dt;
-                // a xⁿ⁺¹ + b xⁿ + c xⁿ⁻¹ with a + b + c = 0, written with differences
-                // so that a resting node has exactly zero velocity.
-                let a = (1.0 + 2.0 * w) / (1.0 + w) / dt;
-                let c = w * w / (1.0 + w) / dt;
-                for i in 0..out.len() {
-                    for d in 0..2 {
-                        out[i][d] = a * (x_new[i][d] - xn[i][d]) + c * (xm[i][d] - xn[i][d]);
-                    }
-                }
-            }
-            _ => {
-                for i in 0..out.len() {
-                    for d in 0..2 {
-                        out[i][d] = (x_new[i][d] - xn[i][d]) / dt;
-                    }
-                }
+        // a xⁿ⁺¹ + b xⁿ + c xⁿ⁻¹ with a + b + c = 0, written with differences so
+        // that a resting node has exactly zero velocity.
+        let (a, c) = self.bdf_coefficients(scheme, dt);
+        let xm = if c != 0.0 { &self.levels[1] } else { xn };
+        for i in 0..out.len() {
+            for d in 0..2 {
+                out[i][d] = a * (x_new[i][d] - xn[i][d]) + c * (xm[i][d] - xn[i][d]);
             }
         }
     }

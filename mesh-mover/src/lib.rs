@@ -23,7 +23,7 @@ pub mod window;
 
 pub use error::MeshMotionError;
 pub use fem_kernel::quality::MeshQuality;
-pub use geometry::{p2_element_area, p2_mesh_area};
+pub use geometry::{element_areas, element_divergence_integrals, p2_element_area, p2_mesh_area};
 pub use harmonic::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
 pub use history::{MeshVelocityScheme, PositionHistory};
 pub use motion::{

@@ -666,6 +666,39 @@ impl MeshMotion {
         Ok(report)
     }
 
+    /// Geometric-conservation-law defect of the last update, dimensionless:
+    /// `max_e |Ȧ_e − ∫_{Ω_e} ∇·w dx| · dt / A_e`, where `Ȧ_e` is the BDF derivative
+    /// (same scheme and coefficients as the mesh velocity) of the exact P2 element
+    /// areas over the accepted levels and the current one, and the divergence is
+    /// integrated on the current configuration. Zero for rigid translations; for a
+    /// time scheme that satisfies the discrete GCL it would be zero for every motion.
+    /// `None` before the first update of a step.
+    pub fn gcl_defect(&self) -> Option<f64> {
+        if !(self.last_dt > 0.0) {
+            return None;
+        }
+        let dt = self.last_dt;
+        let (a, c) = self.history.bdf_coefficients(self.params.scheme, dt);
+        let a_new = crate::geometry::element_areas(&self.reference, &self.coords);
+        let a_n = crate::geometry::element_areas(&self.reference, &self.history.levels[0]);
+        let a_m = if c != 0.0 {
+            crate::geometry::element_areas(&self.reference, &self.history.levels[1])
+        } else {
+            a_n.clone()
+        };
+        let div = crate::geometry::element_divergence_integrals(
+            &self.reference,
+            &self.coords,
+            &self.mesh_velocity,
+        );
+        let mut worst: f64 = 0.0;
+        for e in 0..a_new.len() {
+            let rate = a * (a_new[e] - a_n[e]) + c * (a_m[e] - a_n[e]);
+            worst = worst.max((rate - div[e]).abs() * dt / a_new[e]);
+        }
+        Some(worst)
+    }
+
     /// Commit the last [`Self::update`]: its coordinates become level `xⁿ` of the
     /// history and the time advances by its `dt`. Errors if no update happened.
     pub fn accept_step(&mut self) -> Result<(), MeshMotionError> {

@@ -82,6 +82,10 @@ fn streamwise_translation_is_carried_by_the_window() {
                 "{w:?}"
             );
         }
+        // A rigid translation conserves every element area: the GCL defect is
+        // round-off (measured ~1e-13).
+        let gcl = motion.gcl_defect().unwrap();
+        assert!(gcl < 1e-10, "step {n}: GCL defect {gcl:e}");
         motion.accept_step().unwrap();
     }
 }
@@ -191,6 +195,7 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
     let mut history: Vec<Vec<[f64; 2]>> = vec![x_ref.clone()]; // prescribed xΓ at accepted levels
     let window_speed = 40e-6 / (n_steps as f64 * dt); // m/s, the centroid's x-velocity
     let mut worst_velocity_err: f64 = 0.0;
+    let mut worst_gcl: f64 = 0.0;
     for n in 1..=n_steps {
         let f = n as f64 / n_steps as f64;
         pos = rigid(
@@ -257,6 +262,7 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
             }
         }
         history.push(pos.clone());
+        worst_gcl = worst_gcl.max(motion.gcl_defect().unwrap());
         // Area conservation (P2 areas): fluid + particle = window.
         let fluid_area = p2_mesh_area(&mesh_now, &mesh_now.nodes);
         let (particle_area, _) = motion.particle_area_centroid(&pos);
@@ -273,7 +279,7 @@ fn capsule_rotates_90_degrees_and_translates_40_um_in_200_steps() {
     println!(
         "capsule 90° + 40 µm in {n_steps} steps: {n_remesh} remeshes, min angle after remesh {worst_angle_after_remesh:.2}°, \
          min angle over all steps {worst_angle_any:.2}°, max area error {worst_area_err:.2e}, \
-         max interface mesh-velocity error {worst_velocity_err:.2e}"
+         max interface mesh-velocity error {worst_velocity_err:.2e}, max GCL defect {worst_gcl:.2e}"
     );
     for r in motion.remesh_history() {
         println!(
