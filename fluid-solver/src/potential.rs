@@ -4,14 +4,12 @@
 //! Coordinates are nondimensional inside (length a); φ stays in volts, so a
 //! gradient computed here in V per unit a is divided by a to give V/m.
 
-use std::sync::Arc;
-
-use fem_kernel::element::{edge_p2_derivs, p2_jacobian, p2_ref_grads, P2Element, P2_REF_NODES};
-use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
+use fem_kernel::element::{edge_p2_derivs, p2_jacobian, p2_ref_grads, P2_REF_NODES};
+use fem_kernel::linsolve::{LinearSolver, Parallelism};
 use fem_kernel::mesh::{TriMesh, EDGE_CORNERS};
-use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
+use fem_kernel::scalar::ScalarProblem;
 
-use crate::error::{lin, FluidError};
+use crate::error::FluidError;
 use crate::params::ElectricBoundaryConditions;
 
 /// Physical gradients of the six P2 basis functions at reference point `xi` of an
@@ -38,17 +36,18 @@ pub fn edge_reference_point(local_edge: usize, s: f64) -> [f64; 2] {
     [(1.0 - s) * pa[0] + s * pb[0], (1.0 - s) * pa[1] + s * pb[1]]
 }
 
-/// The potential problem on one mesh topology: pattern, matrix and a Cholesky
-/// solver kept for the topology's life (symbolic factorisation reused).
+/// The potential problem on one mesh topology, over the kernel's
+/// [`fem_kernel::scalar::ScalarProblem`] (P2 Laplace, Cholesky with the
+/// symbolic factorisation kept for the topology's life).
 pub struct PotentialSolver {
-    pattern: Arc<SparsityPattern>,
-    scatter: ScatterMap,
-    matrix: CscMatrix,
-    solver: SparseSolver,
-    fixed: Vec<bool>,
-    fixed_value: Vec<f64>,
+    problem: ScalarProblem,
+    bc: ElectricBoundaryConditions,
     /// Nodal potential, V.
     pub phi: Vec<f64>,
+}
+
+fn scalar_err(e: fem_kernel::scalar::ScalarError) -> FluidError {
+    FluidError::InvalidMesh(format!("potential problem: {e}"))
 }
 
 impl PotentialSolver {
@@ -59,21 +58,10 @@ impl PotentialSolver {
         bc: &ElectricBoundaryConditions,
         par: Parallelism,
     ) -> Result<Self, FluidError> {
-        let n = mesh.n_nodes();
-        let pattern = Arc::new(SparsityPattern::from_cliques(
-            n,
-            mesh.elements.iter().map(|e| e.as_slice()),
-        ));
-        let scatter = pattern.scatter_map(mesh.elements.iter().map(|e| e.as_slice()));
-        let matrix = CscMatrix::zeros(pattern.clone());
         let mut s = PotentialSolver {
-            pattern,
-            scatter,
-            matrix,
-            solver: SparseSolver::cholesky(par),
-            fixed: vec![false; n],
-            fixed_value: vec![0.0; n],
-            phi: vec![0.0; n],
+            problem: ScalarProblem::new(mesh, 2, par),
+            bc: bc.clone(),
+            phi: vec![0.0; mesh.n_nodes()],
         };
         s.set_boundary(mesh, bc)?;
         Ok(s)
@@ -93,7 +81,6 @@ impl PotentialSolver {
                         .into(),
             });
         }
-        self.fixed.iter_mut().for_each(|f| *f = false);
         for (name, v) in &bc.fixed {
             if !v.is_finite() {
                 return Err(FluidError::InvalidParameter {
@@ -101,60 +88,39 @@ impl PotentialSolver {
                     message: format!("potential on part '{name}' is {v}"),
                 });
             }
-            let part = mesh.require_part(name).map_err(FluidError::InvalidMesh)?;
-            for k in mesh.part_nodes(part) {
-                self.fixed[k] = true;
-                self.fixed_value[k] = *v;
-            }
+            mesh.require_part(name).map_err(FluidError::InvalidMesh)?;
         }
+        self.bc = bc.clone();
         Ok(())
     }
 
     /// Assemble on `coords` (nondimensional, same topology as at construction) and solve.
     pub fn solve(&mut self, mesh: &TriMesh, coords: &[[f64; 2]]) -> Result<(), FluidError> {
-        self.matrix.set_zero();
-        let mut fe = P2Element::new(2);
-        let mut ke = [0.0f64; 36];
-        for (e, el) in mesh.elements.iter().enumerate() {
-            let c: [[f64; 2]; 6] = std::array::from_fn(|i| coords[el[i]]);
-            let md = fe.reinit(&c);
-            if md <= 0.0 {
-                return Err(FluidError::InvertedElement {
-                    element: e,
-                    min_det_j: md,
-                });
-            }
-            ke.iter_mut().for_each(|v| *v = 0.0);
-            for q in 0..fe.n_q() {
-                let w = fe.jxw[q];
-                let dn = &fe.dn[q];
-                for i in 0..6 {
-                    for j in 0..6 {
-                        ke[i * 6 + j] += (dn[i][0] * dn[j][0] + dn[i][1] * dn[j][1]) * w;
-                    }
-                }
-            }
-            self.matrix.add_local(&self.scatter, e, &ke);
+        self.problem
+            .assemble_diffusion(coords, |_, _| 1.0, |_, _| 0.0)
+            .map_err(scalar_err)?;
+        self.problem
+            .dirichlet
+            .fixed
+            .iter_mut()
+            .for_each(|f| *f = false);
+        for (name, v) in &self.bc.fixed {
+            self.problem
+                .dirichlet
+                .set_part(mesh, coords, name, |_| *v)
+                .map_err(scalar_err)?;
         }
-        let mut rhs = vec![0.0; self.pattern.n()];
-        self.matrix
-            .apply_dirichlet(&self.fixed, &self.fixed_value, &mut rhs);
-        self.solver
-            .factorize(&self.matrix)
-            .map_err(lin("potential factorisation"))?;
-        self.solver
-            .solve_in_place(&self.matrix, &mut rhs)
-            .map_err(lin("potential solve"))?;
-        if rhs.iter().any(|v| !v.is_finite()) {
+        let phi = self.problem.solve().map_err(scalar_err)?;
+        if phi.iter().any(|v| !v.is_finite()) {
             return Err(FluidError::NonFinite { field: "potential" });
         }
-        self.phi = rhs;
+        self.phi.copy_from_slice(phi);
         Ok(())
     }
 
     /// Accumulated linear-solver timings.
     pub fn timings(&self) -> fem_kernel::linsolve::SolveTimings {
-        self.solver.timings()
+        self.problem.solver().timings()
     }
 }
 
