@@ -517,7 +517,7 @@ impl HyperelasticSolid {
                 }
                 let nq = self.q_n[q];
                 let mut aq = [0.0; 2];
-                if let Some(_) = mode.a_alpha {
+                if mode.a_alpha.is_some() {
                     for a in 0..6 {
                         aq[0] += nq[a] * acc[a][0];
                         aq[1] += nq[a] * acc[a][1];

@@ -6,12 +6,14 @@
 //! | [`hyperelastic`] | [`HyperelasticSolid`]: P2 (–P1 mixed) total-Lagrangian assembler, Newton + line search, Newmark / generalised-α, loads |
 //! | [`rigid`] | [`RigidBody`]: 3-DOF participant with the same interface |
 //! | [`participant`] | the [`SolidParticipant`] trait, [`InterfaceMotion`], [`SolidError`] |
+//! | [`bench`] | Newton-iteration cost table ([`bench::newton_table`], for `benches/newton.rs` and `ekfsi bench`) |
 //! | [`config`] | [`SolidConfig`], [`MaterialModel`], [`TimeIntegration`], supports, tractions |
 //!
 //! Units at this crate's boundary are SI: m, s, kg/m³, Pa, N/m per unit depth
 //! for nodal forces. A scene switches models by changing
 //! [`SolidConfig::material`]: [`build_solid`] returns the right participant.
 
+pub mod bench;
 pub mod config;
 pub mod hyperelastic;
 pub mod material;

@@ -180,13 +180,19 @@ fn rigid_body_under_constant_force_accelerates_as_f_over_m() {
 
 #[test]
 fn free_floating_neo_hookean_capsule_momentum_area_and_restart() {
+    capsule_case(TimeIntegration::NewmarkAverageAcceleration);
+    capsule_case(TimeIntegration::GeneralizedAlpha { rho_inf: 0.8 });
+}
+
+fn capsule_case(time_integration: TimeIntegration) {
     let (mesh, iface) = seed_capsule(3.0);
-    let cfg = SolidConfig::free_particle(
+    let mut cfg = SolidConfig::free_particle(
         MaterialModel::NeoHookean {
             shear_modulus: 25.0,
         },
         1000.0,
     );
+    cfg.time_integration = time_integration;
     let mut solid = HyperelasticSolid::new(mesh.clone(), iface.clone(), cfg).unwrap();
     let area0 = solid.area();
     let mass = 1000.0 * area0;
@@ -217,8 +223,15 @@ fn free_floating_neo_hookean_capsule_momentum_area_and_restart() {
             .zip(&m2.displacement)
             .map(|(a, b)| (a[0] - b[0]).abs() + (a[1] - b[1]).abs())
             .fold(0.0, f64::max);
+        // the second solve starts from the first's converged iterate: equal to
+        // Newton tolerance (1e-10 relative), not bitwise
+        let scale = m1
+            .displacement
+            .iter()
+            .map(|d| d[0].abs() + d[1].abs())
+            .fold(0.0, f64::max);
         assert!(
-            diff < 1e-12 * 1e-6,
+            diff < 1e-8 * scale,
             "restart not reproducible at step {step}: {diff:e}"
         );
         solid.accept_step();
@@ -235,7 +248,7 @@ fn free_floating_neo_hookean_capsule_momentum_area_and_restart() {
     let v = solid.mean_velocity();
     let exact = [sum[0] / mass * t, sum[1] / mass * t];
     eprintln!(
-        "capsule: mean velocity {v:?} vs F t/M {exact:?}; max |u_y| {umax:e} m; area change {:e}",
+        "capsule {time_integration:?}: mean velocity {v:?} vs F t/M {exact:?}; max |u_y| {umax:e} m; area change {:e}",
         (solid.area() - area0) / area0
     );
     // Momentum ∫ρ v dX is exact (to Newton tolerance); eq. (13) averages over the
