@@ -583,3 +583,79 @@ fn symmetric_remesh_is_exactly_symmetric() {
         Err(MeshError::NotSymmetric(_))
     ));
 }
+
+/// The general core on an annulus (outer circle R = 2, hole r = 1, both given
+/// counter-clockwise: orientation is free) with exact arcs: P2 area converges to
+/// π(R² − r²) at ≥ 3.5 (isoparametric), loop nodes come back in the caller's
+/// order, and crossing loops are reported.
+#[test]
+fn planar_core_annulus_and_crossing_loops() {
+    use fem_kernel::meshgen::curve::{discretise_chain, BoundarySegment, Curve};
+    let circle = |r: f64, part: usize| BoundarySegment {
+        curve: Curve::Arc {
+            centre: [0.0, 0.0],
+            radius: r,
+            start_angle: 0.0,
+            end_angle: 2.0 * std::f64::consts::PI,
+        },
+        part,
+    };
+    let exact = std::f64::consts::PI * (4.0 - 1.0);
+    let mut errs = Vec::new();
+    for h in [0.4, 0.2, 0.1] {
+        let size = UniformSize(h);
+        let outer = discretise_chain(&[circle(2.0, 0)], &size).unwrap();
+        let inner = discretise_chain(&[circle(1.0, 1)], &size).unwrap();
+        let domain = PlanarDomain {
+            parts: vec!["outer".into(), "inner".into()],
+            loops: vec![
+                DiscreteLoop::from_closed_chain(&outer).unwrap(),
+                DiscreteLoop::from_closed_chain(&inner).unwrap(),
+            ],
+        };
+        let pm = mesh_planar_domain(&domain, &size, &RefineOptions::default()).unwrap();
+        pm.mesh.validate().unwrap();
+        for (l, lp) in domain.loops.iter().enumerate() {
+            let ids = &pm.loop_nodes[l];
+            assert_eq!(ids.len(), 2 * lp.vertices.len());
+            for i in 0..lp.vertices.len() {
+                assert_eq!(pm.mesh.nodes[ids[2 * i]], lp.vertices[i]);
+                assert_eq!(pm.mesh.nodes[ids[2 * i + 1]], lp.edge_nodes[i]);
+            }
+        }
+        // The hole's edges run clockwise (domain on the left) although given CCW.
+        for b in pm.mesh.part_edges(1) {
+            let (a, c) = (pm.mesh.nodes[b.nodes[0]], pm.mesh.nodes[b.nodes[1]]);
+            assert!(a[0] * c[1] - a[1] * c[0] < 0.0);
+        }
+        let q = mesh_quality(&pm.mesh);
+        assert_eq!(q.n_inverted, 0);
+        assert!(q.min_angle_deg > 29.0, "min angle {}", q.min_angle_deg);
+        errs.push((p2_area(&pm.mesh) - exact).abs() / exact);
+    }
+    for w in errs.windows(2) {
+        assert!((w[0] / w[1]).log2() > 3.5, "annulus area errors {errs:?}");
+    }
+    // Two overlapping squares: the loops cross.
+    let square = |x0: f64| DiscreteLoop {
+        vertices: vec![
+            [x0, x0],
+            [x0 + 1.0, x0],
+            [x0 + 1.0, x0 + 1.0],
+            [x0, x0 + 1.0],
+        ],
+        edge_nodes: vec![
+            [x0 + 0.5, x0],
+            [x0 + 1.0, x0 + 0.5],
+            [x0 + 0.5, x0 + 1.0],
+            [x0, x0 + 0.5],
+        ],
+        edge_parts: vec![0; 4],
+    };
+    let crossing = PlanarDomain {
+        parts: vec!["b".into()],
+        loops: vec![square(0.0), square(0.5)],
+    };
+    let r = mesh_planar_domain(&crossing, &UniformSize(0.2), &RefineOptions::default());
+    assert!(matches!(r, Err(MeshError::SelfIntersecting(_))), "{r:?}");
+}
