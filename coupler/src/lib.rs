@@ -19,6 +19,40 @@
 //! `[x0, y0, x1, y1, ...]` in the contract's interface order.
 //!
 //! The coupler imports no solver crate.
+//!
+//! ## Adapting concrete solvers (in `cases`)
+//!
+//! ```text
+//! struct FluidAdapter { fluid: FluidSolver, mover: MeshMotion, iface: Vec<usize> }
+//! impl coupler::FluidParticipant for FluidAdapter {
+//!     fn interface_len(&self) -> usize { 2 * self.iface.len() }
+//!     fn begin_window(&mut self, _t: f64, _dt: f64) -> Result<(), ParticipantError> { Ok(()) }
+//!     fn restore(&mut self) -> Result<(), ParticipantError> { Ok(()) }
+//!     fn move_mesh(&mut self, dt: f64, d: &[f64]) -> Result<MeshMoveReport, ParticipantError> {
+//!         let up = self.mover.update(&positions(d), dt).map_err(|e| e.to_string())?;
+//!         self.fluid.set_mesh_motion(&up.coords, &up.mesh_velocity);
+//!         Ok(MeshMoveReport { remeshed: up.remeshed.is_some() })
+//!     }
+//!     fn solve_electric(&mut self) -> Result<(), ParticipantError> { self.fluid.solve_potential().map_err(|e| e.to_string().into()) }
+//!     fn solve_flow(&mut self, dt: f64, m: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError> {
+//!         let f = self.fluid.solve_flow(dt, &pairs(&m.velocity)).map_err(|e| e.to_string())?;
+//!         Ok(flatten(&f.total()))
+//!     }
+//!     fn accept_window(&mut self) -> Result<(), ParticipantError> { self.fluid.accept_step(); Ok(()) }
+//! }
+//! // Solid: save_state/restore_state in begin_window/restore, solve_step in solve,
+//! // interface_velocity from the integrator's velocity update (BDF1: (w − w_n)/dt).
+//! let coupler = Coupler::new(config, ParticipantLink::spawn_fluid(fluid), ParticipantLink::spawn_solid(solid),
+//!                            Box::new(IqnIls::new(IqnIlsConfig::default())))?;
+//! loop { let report = coupler.advance(dt)?; csv.write(report.csv_row()); }
+//! ```
+
+// Dense numerics index several arrays in one loop; comparisons are written to reject NaN.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::too_many_arguments
+)]
 
 pub mod acceleration;
 pub mod error;

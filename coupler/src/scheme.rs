@@ -202,6 +202,9 @@ pub struct CouplerCheckpoint {
     pub time: f64,
     /// Accepted interface states, newest last, with the dt that produced each (s).
     pub history: Vec<(f64, InterfaceState)>,
+    /// Largest value norm seen per block (reference of `RelativeTo::RunningMax`).
+    #[serde(default)]
+    pub running_max: Vec<f64>,
     /// Name of the acceleration that wrote `acceleration_state`.
     pub acceleration: String,
     /// The acceleration's serialised state (quasi-Newton history included).
@@ -413,6 +416,7 @@ impl Coupler {
             window: self.window,
             time: self.time,
             history: self.history.iter().cloned().collect(),
+            running_max: self.running_max.clone(),
             acceleration: self.acceleration.name().to_string(),
             acceleration_state: self.acceleration.checkpoint(),
         }
@@ -436,6 +440,9 @@ impl Coupler {
         self.window = c.window;
         self.time = c.time;
         self.history = c.history.iter().cloned().collect();
+        if c.running_max.len() == self.running_max.len() {
+            self.running_max.clone_from(&c.running_max);
+        }
         Ok(())
     }
 

@@ -246,3 +246,72 @@ fn failed_window_restores_participants_and_can_be_retried() {
     c.advance(5e-4).expect("retry with half the step");
     assert!(rel_diff(&c.state().displacement, &monolithic(&m, 5e-4, 1)) < 1e-5);
 }
+
+#[test]
+fn coupler_checkpoint_round_trips_and_rejects_other_acceleration() {
+    let m = model();
+    let mut c = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+        false,
+    );
+    run(&mut c, 1e-4, 3).unwrap();
+    let bytes = c.checkpoint().to_bytes();
+    let back = coupler::scheme::CouplerCheckpoint::from_bytes(&bytes).unwrap();
+    assert_eq!(back.to_bytes(), bytes);
+    assert_eq!(
+        (back.window, back.history.last().unwrap().1.displacement.clone()),
+        (3, c.state().displacement.clone())
+    );
+    assert!(!back.acceleration_state.is_empty());
+    // Restoring into the same coupler continues identically to a run without the round trip.
+    let mut twin = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+        false,
+    );
+    run(&mut twin, 1e-4, 3).unwrap();
+    c.restore_checkpoint(&back).unwrap();
+    let a = c.advance(1e-4).unwrap();
+    let b = twin.advance(1e-4).unwrap();
+    assert_eq!(a.residual_norms, b.residual_norms);
+    // A checkpoint of another acceleration type is an error naming both.
+    let mut other = coupler_with(
+        &m,
+        SchemeKind::SerialImplicit,
+        Box::new(Aitken::new(AitkenConfig::default())),
+        false,
+    );
+    assert!(matches!(
+        other.restore_checkpoint(&back),
+        Err(CouplingError::Checkpoint(_))
+    ));
+    assert!(coupler::scheme::CouplerCheckpoint::from_bytes(&[0xff, 0x01]).is_err());
+}
+
+#[test]
+fn explicit_scheme_is_first_order_for_a_heavy_particle() {
+    // A particle 1000× heavier: plain DN gains < 0.05 at dt ≤ 1e-4 s, so the explicit
+    // (one-pass, lagged) scheme is stable; its error against the monolithic solution at
+    // t = 2 ms must drop about by half when dt halves (first order in time).
+    let mut p = FreeFloatingParams::seed_capsule(16);
+    p.mass *= 1e3;
+    let m = Arc::new(FreeFloatingModel::new(p));
+    let err = |dt: f64| {
+        let windows = (2e-3 / dt).round() as usize;
+        let mut c = coupler_with(&m, SchemeKind::Explicit, Box::new(ConstantRelaxation::new(1.0)), false);
+        let its = run(&mut c, dt, windows).unwrap();
+        assert!(its.iter().all(|&i| i == 1), "explicit: one pass per window");
+        rel_diff(&c.state().displacement, &monolithic(&m, dt, windows))
+    };
+    let (e1, e2) = (err(1e-4), err(5e-5));
+    println!("explicit errors: dt=1e-4 {e1:.3e}, dt=5e-5 {e2:.3e}");
+    assert!(
+        e1 < 0.1 && e2 < e1,
+        "explicit must converge to the monolithic solution as dt → 0"
+    );
+    let rate = (e1 / e2).log2();
+    assert!(rate > 0.7 && rate < 1.5, "observed order {rate}");
+}
