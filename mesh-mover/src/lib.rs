@@ -5,12 +5,27 @@
 //! | [`harmonic`] | [`HarmonicExtension`]: −∇·(k∇d) = 0 on the reference mesh, Jacobian-stiffened, factorised once per reference mesh | §1 mesh displacement |
 //! | [`window`] | particle-following window of a straight channel; particle area and centroid | §4 |
 //! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | §1 ALE |
-//! | [`geometry`] | exact P2 element and mesh areas (quality itself: [`fem_kernel::quality`]) | §4 |
+//! | [`geometry`] | exact P2 element and mesh areas, element `∫∇·w` (GCL diagnostic); quality itself is [`fem_kernel::quality`] | §4 |
 //! | [`transfer`] | point location in P2 meshes and nodal field transfer ([`NodalTransfer`], [`transfer()`]) | §4 |
 //! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | contracts |
 //! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | §4 |
 //!
 //! Units: positions and displacements m, velocities m/s, times s.
+//!
+//! Typical use (one coupled time step; see [`motion`] for the stages):
+//!
+//! ```text
+//! let mut motion = MeshMotion::with_kernel_remesher(fluid_mesh, interface.fluid_nodes, sizing, params)?;
+//! loop {                                   // coupling iterations of one window
+//!     let up = motion.update(&interface_positions, dt)?;
+//!     if let Some(r) = &up.remeshed {      // new topology: r.mesh, r.interface_nodes
+//!         let u_n = r.transfer.apply(&fluid_velocity_n)?;   // every history level
+//!         // fluid.replace_mesh(r.mesh, r.interface_nodes, u_n, ...)
+//!     }
+//!     // fluid.set_mesh_motion(&up.coords, &up.mesh_velocity); solve; ...
+//! }
+//! motion.accept_step()?;
+//! ```
 
 pub mod error;
 pub mod geometry;
