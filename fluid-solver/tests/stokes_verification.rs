@@ -237,3 +237,67 @@ fn wall_electroosmosis_gives_plug_flow() {
     assert!(err / u_eof < 1e-6);
     assert!(pmax < 1e-6 * p.viscosity * u_eof / h);
 }
+
+/// Plane Couette flow (imposed shear, `shear_flow` effect): bottom wall at rest, top
+/// wall moving at U, normal-flow zero-pressure openings: u = U y/H exactly, p = 0;
+/// the wall traction on the moving wall is μU/H per unit length (checked through
+/// the pressure staying zero and the exact profile).
+#[test]
+fn couette_flow_from_a_moving_wall_is_exact() {
+    let (l, h, u_wall) = (6e-6, 2e-6, 2e-4);
+    let mesh = common::rename_parts(
+        rectangle([0.0, 0.0], l, h, 9, 4).unwrap(),
+        channel_bc_parts(),
+    );
+    let effects = FluidEffects {
+        shear_flow: true,
+        ..Default::default()
+    };
+    let bc = FlowBoundaryConditions::default()
+        .with("inlet", FluidBoundaryKind::NormalFlow { pressure: 0.0 })
+        .with("outlet", FluidBoundaryKind::NormalFlow { pressure: 0.0 })
+        .with("wall_bottom", FluidBoundaryKind::Wall)
+        .with(
+            "wall_top",
+            FluidBoundaryKind::MovingWall {
+                velocity: [u_wall, 0.0],
+            },
+        );
+    let mut s = FluidSolver::new(
+        mesh.clone(),
+        vec![],
+        params(1e-6, u_wall),
+        effects,
+        bc.clone(),
+        None,
+        Default::default(),
+    )
+    .unwrap();
+    s.solve_flow(1e-3, &[]).unwrap();
+    let err = mesh
+        .nodes
+        .iter()
+        .zip(s.velocity())
+        .map(|(x, v)| (v[0] - u_wall * x[1] / h).abs().max(v[1].abs()))
+        .fold(0.0, f64::max);
+    let pmax = s.pressure().iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    println!(
+        "Couette: max |u - Uy/H|/U = {:.2e}, max |p|/(μU/H) = {:.2e}",
+        err / u_wall,
+        pmax / (1e-3 * u_wall / h)
+    );
+    assert!(err / u_wall < 1e-10);
+    assert!(pmax / (1e-3 * u_wall / h) < 1e-9);
+    // a moving wall without the shear_flow effect is refused, naming the flag
+    let e = FluidSolver::new(
+        mesh,
+        vec![],
+        params(1e-6, u_wall),
+        FluidEffects::default(),
+        bc,
+        None,
+        Default::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("shear_flow"), "{e}");
+}
