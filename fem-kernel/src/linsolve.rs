@@ -90,6 +90,7 @@ use crate::sparse::SparsityPattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymmetricOrdering,
@@ -160,6 +161,127 @@ impl FactorFootprint {
     }
 }
 
+/// Fill-reducing ordering for the symmetric factorisations.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FillOrdering {
+    /// Approximate minimum degree on the dof graph (faer's AMD).
+    Amd,
+    /// AMD on the graph of dof groups (e.g. one group per mesh node holding its
+    /// velocity components and, at vertices, the pressure), expanded to dofs with
+    /// each group contiguous: faster analysis and wider supernodes for
+    /// multi-field systems. `group_of_dof[i]` is the group of dof `i`; groups are
+    /// `0..n_groups`, every group non-empty. Within a group, primal (`+1`) dofs
+    /// precede multiplier (`−1`) dofs for the signed LDLᵀ, then dof order.
+    GroupedAmd { group_of_dof: Vec<usize> },
+    /// A given permutation: `fwd[k]` is the dof eliminated k-th.
+    Custom { fwd: Vec<usize> },
+}
+
+/// Dof permutation (`fwd[k]` = the dof eliminated k-th) from AMD on the quotient
+/// graph of `pattern` under `group_of_dof`, each group expanded contiguously
+/// (primal dofs before multiplier dofs when `signs` is given).
+pub fn grouped_amd_ordering(
+    pattern: &SparsityPattern,
+    group_of_dof: &[usize],
+    signs: Option<&[i8]>,
+) -> Result<Vec<usize>, LinearSolveError> {
+    let n = pattern.n();
+    if group_of_dof.len() != n {
+        return Err(LinearSolveError::Dimension {
+            expected: n,
+            got: group_of_dof.len(),
+        });
+    }
+    let ng = group_of_dof.iter().copied().max().map_or(0, |m| m + 1);
+    // Members of each group (CSR-like), in dof order.
+    let mut start = vec![0usize; ng + 1];
+    for &g in group_of_dof {
+        start[g + 1] += 1;
+    }
+    for g in 0..ng {
+        if start[g + 1] == 0 {
+            return Err(LinearSolveError::NotFactorizable(format!(
+                "FillOrdering::GroupedAmd: group {g} has no dof; number groups 0..n_groups without gaps"
+            )));
+        }
+        start[g + 1] += start[g];
+    }
+    let mut members = vec![0usize; n];
+    let mut fill = start.clone();
+    for (i, &g) in group_of_dof.iter().enumerate() {
+        members[fill[g]] = i;
+        fill[g] += 1;
+    }
+    // Quotient graph without self loops, columns sorted and de-duplicated.
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    let mut qcp = Vec::with_capacity(ng + 1);
+    qcp.push(0usize);
+    let mut qri: Vec<usize> = Vec::with_capacity(pattern.nnz() / 2);
+    let mut mark = vec![usize::MAX; ng];
+    for g in 0..ng {
+        let col_start = qri.len();
+        for &j in &members[start[g]..start[g + 1]] {
+            for &i in &ri[cp[j]..cp[j + 1]] {
+                let h = group_of_dof[i];
+                if h != g && mark[h] != g {
+                    mark[h] = g;
+                    qri.push(h);
+                }
+            }
+        }
+        qri[col_start..].sort_unstable();
+        qcp.push(qri.len());
+    }
+    let nnz = qri.len();
+    let graph = faer::sparse::SymbolicSparseColMatRef::new_checked(ng, ng, &qcp, None, &qri);
+    let mut perm = vec![0usize; ng];
+    let mut perm_inv = vec![0usize; ng];
+    let mut buf = MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<usize>(ng, nnz))
+        .map_err(|_| {
+            LinearSolveError::NotFactorizable("out of memory for the AMD ordering".into())
+        })?;
+    faer::sparse::linalg::amd::order(
+        &mut perm,
+        &mut perm_inv,
+        graph,
+        Default::default(),
+        MemStack::new(&mut buf),
+    )
+    .map_err(|e| LinearSolveError::NotFactorizable(format!("AMD ordering failed: {e:?}")))?;
+    let mut fwd = Vec::with_capacity(n);
+    for &g in &perm {
+        let m = &members[start[g]..start[g + 1]];
+        match signs {
+            Some(sg) => {
+                fwd.extend(m.iter().copied().filter(|&i| sg[i] >= 0));
+                fwd.extend(m.iter().copied().filter(|&i| sg[i] < 0));
+            }
+            None => fwd.extend_from_slice(m),
+        }
+    }
+    Ok(fwd)
+}
+
+/// Inverse of a permutation of `0..n`, or an error naming the defect.
+fn inverse_permutation(fwd: &[usize], n: usize) -> Result<Vec<usize>, LinearSolveError> {
+    if fwd.len() != n {
+        return Err(LinearSolveError::Dimension {
+            expected: n,
+            got: fwd.len(),
+        });
+    }
+    let mut inv = vec![usize::MAX; n];
+    for (k, &i) in fwd.iter().enumerate() {
+        if i >= n || inv[i] != usize::MAX {
+            return Err(LinearSolveError::NotFactorizable(format!(
+                "ordering is not a permutation of 0..{n}: entry {k} = {i} is out of range or repeated"
+            )));
+        }
+        inv[i] = k;
+    }
+    Ok(inv)
+}
+
 enum Symbolic {
     None,
     Cholesky(SymbolicCholesky<usize>),
@@ -197,6 +319,7 @@ pub struct SparseSolver {
     reg_delta: f64,
     /// Relative regularisation threshold ε (LDLᵀ), see [`SparseSolver::with_regularization`].
     reg_epsilon: f64,
+    ordering: FillOrdering,
     pattern: Option<Arc<SparsityPattern>>,
     symbolic: Symbolic,
     l_values: Vec<f64>,
@@ -234,6 +357,7 @@ impl SparseSolver {
             refinement_target: 1e-12,
             reg_delta: 1e-10,
             reg_epsilon: 1e-13,
+            ordering: FillOrdering::Amd,
             pattern: None,
             symbolic: Symbolic::None,
             l_values: Vec::new(),
@@ -282,6 +406,15 @@ impl SparseSolver {
     /// refinement and the residual check).
     pub fn with_refinement(mut self, max_steps: usize) -> Self {
         self.max_refinement = max_steps;
+        self
+    }
+
+    /// Fill-reducing ordering of the Cholesky/LDLᵀ factorisation (default
+    /// [`FillOrdering::Amd`]). LU always uses faer's COLAMD column ordering with
+    /// partial pivoting and ignores this.
+    pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
+        self.ordering = ordering;
+        self.pattern = None;
         self
     }
 
@@ -371,12 +504,34 @@ impl SparseSolver {
     fn analyse(&mut self, a: &CscMatrix) -> Result<(), LinearSolveError> {
         let t = Instant::now();
         let sym = a.as_faer().symbolic();
+        let n = a.n();
+        let perm_fwd = match &self.ordering {
+            FillOrdering::Amd => None,
+            FillOrdering::Custom { fwd } => Some(fwd.clone()),
+            FillOrdering::GroupedAmd { group_of_dof } => Some(grouped_amd_ordering(
+                a.pattern(),
+                group_of_dof,
+                match &self.kind {
+                    SolverKind::SignedLdlt { signs } => Some(signs.as_slice()),
+                    _ => None,
+                },
+            )?),
+        };
+        let perm_inv = match &perm_fwd {
+            Some(fwd) => Some(inverse_permutation(fwd, n)?),
+            None => None,
+        };
         self.symbolic = match self.kind {
             SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => Symbolic::Cholesky(
                 factorize_symbolic_cholesky(
                     sym,
                     Side::Lower,
-                    SymmetricOrdering::Amd,
+                    match (&perm_fwd, &perm_inv) {
+                        (Some(f), Some(i)) => {
+                            SymmetricOrdering::Custom(PermRef::new_checked(f, i, n))
+                        }
+                        _ => SymmetricOrdering::Amd,
+                    },
                     CholeskySymbolicParams::default(),
                 )
                 .map_err(|e| {
@@ -1110,6 +1265,68 @@ mod tests {
         (a, rhs, signs)
     }
 
+    /// Dof groups of the Taylor–Hood layout `[u_x (n), u_y (n), p (nv)]`: the node.
+    fn node_groups(signs: &[i8]) -> Vec<usize> {
+        let nv = signs.iter().filter(|&&v| v < 0).count();
+        let n = (signs.len() - nv) / 2;
+        (0..signs.len())
+            .map(|i| {
+                if i < n {
+                    i
+                } else if i < 2 * n {
+                    i - n
+                } else {
+                    i - 2 * n
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn orderings_validate_and_agree() {
+        let a = laplace(12, 0.0);
+        let b = rhs(a.n());
+        let n = a.n();
+        let mut reference = b.clone();
+        let mut s = SparseSolver::cholesky(Parallelism::Sequential);
+        s.factorize(&a).unwrap();
+        s.solve_in_place(&a, &mut reference).unwrap();
+        let reversed: Vec<usize> = (0..n).rev().collect();
+        let pairs: Vec<usize> = (0..n).map(|i| i / 2).collect();
+        for ord in [
+            FillOrdering::Custom { fwd: reversed },
+            FillOrdering::GroupedAmd {
+                group_of_dof: pairs,
+            },
+        ] {
+            let mut s = SparseSolver::cholesky(Parallelism::Sequential).with_ordering(ord);
+            s.factorize(&a).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&a, &mut x).unwrap();
+            let d = x
+                .iter()
+                .zip(&reference)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(d < 1e-12);
+        }
+        let mut bad = SparseSolver::cholesky(Parallelism::Sequential)
+            .with_ordering(FillOrdering::Custom { fwd: vec![0; n] });
+        assert!(matches!(
+            bad.factorize(&a),
+            Err(LinearSolveError::NotFactorizable(_))
+        ));
+        let mut gap = SparseSolver::cholesky(Parallelism::Sequential).with_ordering(
+            FillOrdering::GroupedAmd {
+                group_of_dof: (0..n).map(|i| 2 * i).collect(),
+            },
+        );
+        assert!(matches!(
+            gap.factorize(&a),
+            Err(LinearSolveError::NotFactorizable(_))
+        ));
+    }
+
     /// Real Taylor–Hood saddle points, in nondimensional and in SI-like scaling
     /// (μ = 1e-3 Pa·s, 10 µm box), with a pinned pressure of nonzero value: the
     /// signed LDLᵀ answer matches LU to 1e-12 relative residual.
@@ -1137,6 +1354,16 @@ mod tests {
             let mut y = b.clone();
             lu.solve_in_place(&a, &mut y).unwrap();
             assert!(s.last_solve_report().backward_error <= 1e-12);
+            // Node-grouped AMD ordering: same answer.
+            let mut g = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+                .with_ordering(FillOrdering::GroupedAmd {
+                    group_of_dof: node_groups(&signs),
+                });
+            g.factorize(&a).unwrap();
+            let mut xg = b.clone();
+            g.solve_in_place(&a, &mut xg).unwrap();
+            assert!(rel_residual(&a, &xg, &b) < 1e-12);
+            assert!(g.last_solve_report().backward_error <= 1e-12);
             // Velocity and pressure blocks compared on their own scales.
             let nu = signs_split(&a);
             for (lo, hi) in [(0, nu), (nu, a.n())] {
@@ -1157,7 +1384,7 @@ mod tests {
     fn probe_taylor_hood_timings() {
         for (len, mu) in [(1.0, 1.0), (1e-4, 1.0)] {
             let (a, b, signs) = taylor_hood(100, len, mu, 0.0);
-            let mut s = SparseSolver::signed_ldlt(signs, Parallelism::Sequential);
+            let mut s = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential);
             let t = Instant::now();
             s.factorize(&a).unwrap();
             let t_f = t.elapsed().as_secs_f64();
@@ -1172,6 +1399,21 @@ mod tests {
             let t = Instant::now();
             s.raw_solve(&mut y);
             let t_raw = t.elapsed().as_secs_f64();
+            let mut g = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+                .with_ordering(FillOrdering::GroupedAmd {
+                    group_of_dof: node_groups(&signs),
+                });
+            let t = Instant::now();
+            g.factorize(&a).unwrap();
+            let g_first = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            g.factorize(&a).unwrap();
+            let g_re = t.elapsed().as_secs_f64();
+            eprintln!(
+                "  grouped AMD: first {g_first:.4}s (symbolic {:.4}s) refactor {g_re:.4}s L nnz {}",
+                g.timings().symbolic,
+                g.footprint().factor_nnz
+            );
             eprintln!(
                 "n={} len={len}: first {t_f:.4}s refactor {t_r:.4}s solve+refine {t_s:.4}s raw solve {t_raw:.4}s {:?} L nnz {}",
                 a.n(),
