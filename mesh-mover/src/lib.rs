@@ -6,7 +6,7 @@
 //! | [`window`] | particle-following window of a straight channel; particle area and centroid | §4 |
 //! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | §1 ALE |
 //! | [`geometry`] | exact P2 element and mesh areas, element `∫∇·w` (GCL diagnostic); quality itself is [`fem_kernel::quality`] | §4 |
-//! | [`transfer`] | point location in P2 meshes and nodal field transfer ([`NodalTransfer`], [`transfer()`]) | §4 |
+//! | [`transfer`](mod@transfer) | point location in P2 meshes and nodal field transfer ([`NodalTransfer`], [`transfer()`]) | §4 |
 //! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | contracts |
 //! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | §4 |
 //!
