@@ -707,6 +707,9 @@ impl CoupledStepper for FsiStepper {
 /// Builds the coupled system for `scene` and runs it with [`runner::run`].
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
+    if scene.mesh.file.is_some() {
+        return Err(RunError::Input("`mesh.file`: running on a Gmsh mesh is not available yet (the particle mesh and the interface map are built by the generator only); remove mesh.file to use the generator".into()));
+    }
     let mut stepper = FsiStepper::new(scene).map_err(RunError::Failed)?;
     {
         let b = &stepper.built;

@@ -1,7 +1,9 @@
 //! Gmsh `.msh` files given in a scene (`mesh.file`): readability check.
 //!
-//! Only the check is here: that the file exists, is readable and declares the ASCII 4.1 format
-//! with physical names. Reading the mesh into a [`fem_kernel::mesh::TriMesh`] is the kernel's job.
+//! Only the check is here: that the file exists, is readable, declares the ASCII 4.1 format with
+//! physical names, and parses with the kernel's reader ([`fem_kernel::gmsh::read_msh`]).
+//! Running a scene on a file mesh is not wired yet (the particle mesh and interface map would have
+//! to come from the file too): `ekfsi run` rejects such a scene with exit code 2.
 
 use std::path::Path;
 
@@ -38,17 +40,30 @@ pub fn check_readable(path: &Path) -> Result<(), String> {
             path.display()
         ));
     }
-    let all = String::from_utf8_lossy(&text);
-    if !all.contains("$PhysicalNames") {
+    if !String::from_utf8_lossy(&text).contains("$PhysicalNames") {
         return Err(format!(
             "'{}' has no $PhysicalNames; name the physical groups inlet, outlet, walls, interface",
             path.display()
         ));
     }
-    for name in ["inlet", "outlet", "walls", "interface"] {
-        if !all.contains(&format!("\"{name}\"")) {
-            return Err(format!("'{}' has no physical group \"{name}\"; the groups inlet, outlet, walls, interface are required", path.display()));
+    // Full parse by the kernel's reader (P2 triangles, physical names as parts).
+    let mesh =
+        fem_kernel::gmsh::read_msh(path).map_err(|e| format!("cannot use mesh file: {e}"))?;
+    if mesh.n_elements() == 0 {
+        return Err(format!(
+            "'{}' holds no triangles; give a 2D mesh of second-order triangles",
+            path.display()
+        ));
+    }
+    for name in ["inlet", "outlet", "interface"] {
+        if mesh.part_id(name).is_none() {
+            return Err(format!("'{}' has no physical group \"{name}\" (parts present: {:?}); inlet, outlet, interface and walls (or wall_bottom + wall_top) are required", path.display(), mesh.parts));
         }
+    }
+    if mesh.part_id("walls").is_none()
+        && (mesh.part_id("wall_bottom").is_none() || mesh.part_id("wall_top").is_none())
+    {
+        return Err(format!("'{}' has no physical group \"walls\" nor \"wall_bottom\" + \"wall_top\" (parts present: {:?})", path.display(), mesh.parts));
     }
     Ok(())
 }

@@ -1128,6 +1128,14 @@ impl Scene {
                 }
             }
         }
+        for (name, list) in [
+            ("output.outline_times", &self.output.outline_times),
+            ("output.flow_field_times", &self.output.flow_field_times),
+        ] {
+            if list.windows(2).any(|w| !(w[1] > w[0])) {
+                bad!(name, format!("= {list:?} must be strictly increasing (s)"));
+            }
+        }
         if self.output.folder.as_os_str().is_empty() {
             bad!("output.folder", "must not be empty".into());
         }
