@@ -89,3 +89,57 @@ fn insulating_cylinder_surface_field_and_zero_net_maxwell_force() {
     assert!(net[0].hypot(net[1]) < 1e-3 * scale);
     assert!(torque.abs() < 1e-3 * scale * a);
 }
+
+/// Sign of the DEP force: an insulating particle is repelled from an insulating
+/// wall (the field is enhanced in the gap, negative DEP pushes the particle toward
+/// the weaker field; e.g. Liang et al. 2010, Phys. Rev. E / Xuan's wall-induced
+/// DEP lift). Cylinder at distance 2a from the top wall: F_y < 0, F_x ≈ 0.
+#[test]
+fn insulating_cylinder_near_a_wall_is_repelled() {
+    let a = 1e-6;
+    let h = 15.0 * a;
+    let c = [0.0, h - 3.0 * a];
+    let body = common::Circle {
+        centre: c,
+        radius: a,
+    };
+    let patches = common::o_grid(
+        &body,
+        [-h, h, -h, h],
+        32,
+        32,
+        4.0,
+        ["wall_bottom", "outlet", "wall_top", "inlet"],
+    );
+    let mesh = common::merge(&patches, 1e-9 * a);
+    let iface = common::interface_nodes_ccw(&mesh, c);
+    let e0 = 1e4;
+    let params = FluidParams::seed_water();
+    let mut s = FluidSolver::new(
+        mesh,
+        iface,
+        params.clone(),
+        FluidEffects {
+            electric: true,
+            dep: true,
+            ..Default::default()
+        },
+        FlowBoundaryConditions::seed_channel(),
+        Some(ElectricBoundaryConditions::inlet_outlet(e0 * 2.0 * h)),
+        Default::default(),
+    )
+    .unwrap();
+    let f = s.electric_interface_forces().unwrap();
+    let net = f.iter().fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[1]]);
+    let scale = params.permittivity * e0 * e0 * a;
+    println!(
+        "wall-induced DEP force = ({:.3e}, {:.3e}) εE0²a",
+        net[0] / scale,
+        net[1] / scale
+    );
+    assert!(
+        net[1] < -1e-2 * scale,
+        "expected repulsion from the top wall"
+    );
+    assert!(net[0].abs() < 1e-2 * net[1].abs());
+}
