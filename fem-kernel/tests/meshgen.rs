@@ -659,3 +659,49 @@ fn planar_core_annulus_and_crossing_loops() {
     let r = mesh_planar_domain(&crossing, &UniformSize(0.2), &RefineOptions::default());
     assert!(matches!(r, Err(MeshError::SelfIntersecting(_))), "{r:?}");
 }
+
+/// The symmetric option for every symmetric placement: capsule at 0°, 180°, −90°,
+/// a circle, and an off-origin channel (centre line y = 0.205).
+#[test]
+fn symmetric_option_for_all_symmetric_placements() {
+    let ch = seed_channel();
+    let s = MeshSizing::from_resolution(3.0, UM);
+    for deg in [0.0, 180.0, -90.0] {
+        let p = seed_capsule(deg);
+        let m = mesh_channel_with_particle(&ch, Some(&p), &s, true).unwrap();
+        check_pair(&ch, &p, &m, 26.0);
+        let af = p2_area(&m.fluid);
+        let as_ = p2_area(m.solid.as_ref().unwrap());
+        assert!(((af + as_) - ch.area()).abs() < 1e-12 * ch.area(), "{deg}°");
+    }
+    let st = ChannelSpec {
+        x_min: 0.0,
+        x_max: 2.2,
+        y_min: 0.0,
+        y_max: 0.41,
+    };
+    let c = ParticleSpec {
+        shape: ParticleShape::Circle { radius: 0.05 },
+        centre: [0.2, 0.205],
+        angle: 0.7,
+    };
+    let sc = MeshSizing {
+        h_interface: 0.005,
+        h_far: 0.03,
+        growth: 0.2,
+    };
+    let m = mesh_channel_with_particle(&st, Some(&c), &sc, true).unwrap();
+    check_pair(&st, &c, &m, 26.0);
+    // Mirror about y = 0.205: x is kept bit-exactly, 2·0.205 − y is rounded (≤ 1e-16).
+    let mut by_x: HashMap<u64, Vec<f64>> = HashMap::new();
+    for q in &m.fluid.nodes {
+        by_x.entry(q[0].to_bits()).or_default().push(q[1]);
+    }
+    for q in &m.fluid.nodes {
+        let ys = &by_x[&q[0].to_bits()];
+        assert!(
+            ys.iter().any(|y| (y - (0.41 - q[1])).abs() < 1e-15),
+            "no mirror of {q:?}"
+        );
+    }
+}
