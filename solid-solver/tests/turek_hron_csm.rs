@@ -98,8 +98,11 @@ fn csm_mesh_study() {
 /// CSM3: released from rest under gravity, undamped. The reference is computed
 /// with Crank–Nicolson-type time stepping; we use Newmark average acceleration
 /// (the same trapezoidal rule) with dt = 0.005 s and measure the last full
-/// period in t ∈ [0, 10] s (as in the benchmark, 'mean ± amplitude' =
-/// ½(max + min) ± ½(max − min)).
+/// period in t ∈ [0, t_end] ('mean ± amplitude' = ½(max + min) ± ½(max − min),
+/// frequency from the peak-to-peak period, resolution dt/T ≈ 0.5 %).
+/// Measured (`csm3_study`): 64 × 4 cells, last period before 10 s:
+/// −6.3597e-2 ± 6.5163e-2 m at 1.0929 Hz; before 4 s the mean is still 1.5 %
+/// lower (the period-to-period modulation of the higher modes).
 fn csm3(nx: usize, ny: usize, dt: f64, t_end: f64) -> (f64, f64, f64) {
     let mesh = turek_hron_beam(nx, ny).unwrap();
     let a = turek_hron_point_a(&mesh);
@@ -136,7 +139,7 @@ fn csm3(nx: usize, ny: usize, dt: f64, t_end: f64) -> (f64, f64, f64) {
 
 #[test]
 fn csm3_dynamic_tip_oscillation() {
-    let (mean, amp, freq) = csm3(32, 2, 0.005, 4.0);
+    let (mean, amp, freq) = csm3(64, 4, 0.005, 10.0);
     eprintln!("CSM3: u_y(A) = {mean:.4e} ± {amp:.4e} m at {freq:.4} Hz (reference −6.3607e-2 ± 6.5160e-2 at 1.0995 Hz)");
     assert!((mean + 63.607e-3).abs() < 0.02 * 63.607e-3, "mean {mean:e}");
     assert!(
@@ -144,4 +147,18 @@ fn csm3_dynamic_tip_oscillation() {
         "amplitude {amp:e}"
     );
     assert!((freq - 1.0995).abs() < 0.02 * 1.0995, "frequency {freq}");
+}
+
+#[test]
+#[ignore = "CSM3 time-window and mesh study, prints a table"]
+fn csm3_study() {
+    for (nx, ny, dt, t_end) in [
+        (32, 2, 0.005, 4.0),
+        (32, 2, 0.005, 10.0),
+        (64, 4, 0.005, 10.0),
+        (64, 4, 0.0025, 4.0),
+    ] {
+        let (mean, amp, freq) = csm3(nx, ny, dt, t_end);
+        eprintln!("CSM3 {nx} x {ny}, dt {dt}, last period before {t_end} s: {mean:.4e} ± {amp:.4e} m at {freq:.4} Hz");
+    }
 }
