@@ -4,8 +4,10 @@
 //! Rows per size: mesh generation, pattern build (pattern + scatter map),
 //! assembly refill (stiffness + load, in place), Dirichlet elimination, Cholesky
 //! symbolic analysis, first numeric factorisation, refactorisation (same
-//! pattern, new values), solve; and the memory of the factorisation (factor
-//! values + indices and faer scratch). LU and signed-LDLᵀ rows on the same
+//! pattern, new values), solve; and the memory of the factorisation: factor
+//! values + indices + faer scratch from the solver's footprint, and the peak
+//! resident-memory growth (VmHWM) of one factorise + solve measured in a child
+//! process per factorisation kind and size. LU and signed-LDLᵀ rows on the same
 //! matrix show what the other factorisations cost. Medians over `REPEATS`
 //! (≥ 3) runs. Run: `cargo bench -p fem-kernel --bench kernel`.
 //!
@@ -42,18 +44,76 @@ struct Row {
     cols: Vec<String>,
 }
 
+fn seed_geometry() -> (ChannelSpec, ParticleSpec) {
+    (
+        ChannelSpec::centred(100e-6, 50e-6),
+        ParticleSpec {
+            shape: ParticleShape::Capsule {
+                length: 12e-6,
+                radius: 1e-6,
+            },
+            centre: [-20e-6, 0.0],
+            angle: 60f64.to_radians(),
+        },
+    )
+}
+
+/// Child-process mode (`EKFSI_KERNEL_BENCH_CHILD=<kind>:<resolution>`): build the
+/// Laplace system, then print the growth of VmHWM (peak resident memory, KiB)
+/// caused by one symbolic + numeric factorisation of `kind`.
+fn child(spec: &str) {
+    let (kind, res) = spec.split_once(':').expect("kind:resolution");
+    let res: f64 = res.parse().expect("resolution");
+    let (channel, particle) = seed_geometry();
+    let sizing = MeshSizing::from_resolution(res, particle.length_scale());
+    let mesh = mesh_channel_with_particle(&channel, Some(&particle), &sizing, false)
+        .expect("mesh")
+        .fluid;
+    let n = mesh.n_nodes();
+    let mut asm = ScalarAssembler::new(&mesh, 4);
+    let mut a = asm.new_matrix();
+    asm.add_diffusion(&mesh.nodes, |_, _| 1.0, &mut a).unwrap();
+    let mut dir = ScalarDirichlet::new(n);
+    for part in ["inlet", "outlet", "wall_bottom", "wall_top"] {
+        dir.set_part(&mesh, &mesh.nodes, part, |_| 0.0).unwrap();
+    }
+    let mut rhs = vec![1.0; n];
+    a.apply_dirichlet(&dir.fixed, &dir.values, &mut rhs);
+    drop(mesh);
+    drop(asm);
+    let mut s = match kind {
+        "cholesky" => SparseSolver::cholesky(Parallelism::Sequential),
+        "ldlt" => SparseSolver::signed_ldlt(vec![1; n], Parallelism::Sequential),
+        _ => SparseSolver::lu(Parallelism::Sequential),
+    };
+    let before = vm_hwm_kib().unwrap_or(0);
+    s.factorize(&a).unwrap();
+    s.solve_in_place(&a, &mut rhs).unwrap();
+    let after = vm_hwm_kib().unwrap_or(0);
+    println!("HWM_DELTA_KIB {}", after.saturating_sub(before));
+}
+
+/// Peak-memory growth (MiB) of one factorisation, measured in a child process.
+fn child_peak_mib(kind: &str, res: f64) -> Option<f64> {
+    let exe = std::env::current_exe().ok()?;
+    let out = std::process::Command::new(exe)
+        .env("EKFSI_KERNEL_BENCH_CHILD", format!("{kind}:{res}"))
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("HWM_DELTA_KIB"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
 fn main() {
+    if let Ok(spec) = std::env::var("EKFSI_KERNEL_BENCH_CHILD") {
+        child(&spec);
+        return;
+    }
     // `cargo bench` passes `--bench`; an optional argument `quick` runs only the smallest size.
     let quick = std::env::args().any(|a| a == "quick");
-    let channel = ChannelSpec::centred(100e-6, 50e-6);
-    let particle = ParticleSpec {
-        shape: ParticleShape::Capsule {
-            length: 12e-6,
-            radius: 1e-6,
-        },
-        centre: [-20e-6, 0.0],
-        angle: 60f64.to_radians(),
-    };
+    let (channel, particle) = seed_geometry();
     let resolutions: &[f64] = if quick { &[4.5] } else { &[4.5, 9.0, 18.0] };
     let mut header = vec!["".to_string()];
     let mut rows: Vec<Row> = Vec::new();
@@ -206,21 +266,18 @@ fn main() {
         );
         push(
             &mut rows,
-            "Cholesky memory: L + scratch [MiB]",
+            "Cholesky memory: L values + scratch [MiB]",
             col,
             format!("{:.1}", fp.approx_bytes() as f64 / 1048576.0),
         );
-        if let (Some(h0), Some(h1)) = (hwm0, hwm1) {
-            push(
-                &mut rows,
-                "process VmHWM after Cholesky [MiB]",
-                col,
-                format!(
-                    "{:.0} (+{:.0})",
-                    h1 as f64 / 1024.0,
-                    (h1 - h0) as f64 / 1024.0
-                ),
-            );
+        let _ = (hwm0, hwm1);
+        for (kind, label) in [
+            ("cholesky", "Cholesky peak memory, child VmHWM Δ [MiB]"),
+            ("ldlt", "LDLᵀ peak memory, child VmHWM Δ [MiB]"),
+            ("lu", "LU peak memory, child VmHWM Δ [MiB]"),
+        ] {
+            let v = child_peak_mib(kind, res).map_or("n/a".to_string(), |m| format!("{m:.0}"));
+            push(&mut rows, label, col, v);
         }
 
         // Signed LDLᵀ on the same SPD matrix (all signs +1): the saddle-point path's cost.
@@ -293,18 +350,7 @@ fn main() {
             col,
             format!("{:.4}", median(lu_solve)),
         );
-        if let (Some(h2), Some(h3)) = (hwm2, hwm3) {
-            push(
-                &mut rows,
-                "process VmHWM after LU [MiB]",
-                col,
-                format!(
-                    "{:.0} (+{:.0})",
-                    h3 as f64 / 1024.0,
-                    (h3 - h2) as f64 / 1024.0
-                ),
-            );
-        }
+        let _ = (hwm2, hwm3);
         drop(base);
     }
     println!("\nP2 Laplace on the seed channel-minus-capsule mesh, faer 0.24 sequential, medians of {REPEATS}");

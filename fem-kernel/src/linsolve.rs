@@ -155,9 +155,11 @@ pub struct FactorFootprint {
 }
 
 impl FactorFootprint {
-    /// Approximate bytes of the factor values plus scratch (f64 values, usize indices).
+    /// Approximate bytes of the factor values (f64) plus the scratch held.
+    /// Supernodal row indices are stored per supernode and are not counted; the
+    /// scratch is an upper bound (faer touches only what a phase needs).
     pub fn approx_bytes(&self) -> usize {
-        self.factor_nnz * (8 + 8) + self.scratch_bytes
+        self.factor_nnz * 8 + self.scratch_bytes
     }
 }
 
