@@ -226,3 +226,33 @@ impl SolidConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chung & Hulbert (1993): ρ∞ = 1 gives α_m = α_f = ½, β = ¼, γ = ½ (trapezoidal);
+    /// ρ∞ = 0 gives α_m = −1, α_f = 0, β = 1, γ = 3/2.
+    #[test]
+    fn generalised_alpha_coefficients() {
+        let c = |r: f64| {
+            TimeIntegration::GeneralizedAlpha { rho_inf: r }
+                .coefficients()
+                .unwrap()
+                .unwrap()
+        };
+        let (am, af, b, g) = c(1.0);
+        assert!((am - 0.5).abs() < 1e-15 && (af - 0.5).abs() < 1e-15);
+        assert!((b - 0.25).abs() < 1e-15 && (g - 0.5).abs() < 1e-15);
+        let (am, af, b, g) = c(0.0);
+        assert!((am + 1.0).abs() < 1e-15 && af.abs() < 1e-15);
+        assert!((b - 1.0).abs() < 1e-15 && (g - 1.5).abs() < 1e-15);
+        assert!(TimeIntegration::GeneralizedAlpha { rho_inf: 1.5 }
+            .coefficients()
+            .is_err());
+        assert!(TimeIntegration::QuasiStatic
+            .coefficients()
+            .unwrap()
+            .is_none());
+    }
+}

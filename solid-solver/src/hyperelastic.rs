@@ -1136,6 +1136,16 @@ impl SolidParticipant for HyperelasticSolid {
             .into();
         [mx / a, my / a]
     }
+    fn orientation(&self) -> f64 {
+        let c = self.centroid();
+        let (ixx, iyy, ixy) = self
+            .integrate_current(|x, _, j, w| {
+                let (dx, dy) = (x[0] - c[0], x[1] - c[1]);
+                Triple(dx * dx * j * w, dy * dy * j * w, dx * dy * j * w)
+            })
+            .into();
+        crate::participant::principal_axis_angle(ixx, iyy, ixy)
+    }
     fn mean_velocity(&self) -> [f64; 2] {
         let (a, vx, vy) = self
             .integrate_current(|_, v, j, w| Triple(j * w, v[0] * j * w, v[1] * j * w))

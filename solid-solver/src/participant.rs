@@ -92,4 +92,20 @@ pub trait SolidParticipant: Send {
     fn centroid(&self) -> [f64; 2];
     /// Area-averaged velocity (m/s), seed eq. (13): `∫ ∂w/∂t dΩ / ∫ dΩ`.
     fn mean_velocity(&self) -> [f64; 2];
+    /// Orientation (rad, in (−π/2, π/2]): angle from +x of the major principal
+    /// axis of the current shape's second moment of area about its centroid
+    /// (for a capsule, its long axis). Report it so a drift from a symmetric
+    /// state is visible (DESIGN.md §7).
+    fn orientation(&self) -> f64;
+}
+
+/// Major principal-axis angle (rad, in (−π/2, π/2]) of second moments
+/// `(I_xx, I_yy, I_xy) = ∫ (dx², dy², dx·dy)` about the centroid.
+pub fn principal_axis_angle(ixx: f64, iyy: f64, ixy: f64) -> f64 {
+    let th = 0.5 * (2.0 * ixy).atan2(ixx - iyy);
+    if th <= -std::f64::consts::FRAC_PI_2 {
+        th + std::f64::consts::PI
+    } else {
+        th
+    }
 }

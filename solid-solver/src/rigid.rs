@@ -33,6 +33,7 @@ pub struct RigidBody {
     interface_nodes: Vec<usize>,
     mass: f64,
     inertia: f64,
+    reference_orientation: f64,
     area: f64,
     centroid_ref: [f64; 2],
     gravity: [f64; 2],
@@ -100,17 +101,22 @@ impl RigidBody {
             return Err(SolidError::Config("mesh: zero or negative area".into()));
         }
         let c = [sx / a, sy / a];
-        let mut j = 0.0;
+        let (mut ixx, mut iyy, mut ixy) = (0.0, 0.0, 0.0);
         for e in 0..mesh.n_elements() {
             el.reinit(&mesh.element_coords(e));
             for q in 0..el.n_q() {
                 let (dx, dy) = (el.x[q][0] - c[0], el.x[q][1] - c[1]);
-                j += el.jxw[q] * (dx * dx + dy * dy);
+                ixx += el.jxw[q] * dx * dx;
+                iyy += el.jxw[q] * dy * dy;
+                ixy += el.jxw[q] * dx * dy;
             }
         }
+        let j = ixx + iyy;
+        let reference_orientation = crate::participant::principal_axis_angle(ixx, iyy, ixy);
         Ok(RigidBody {
             mesh,
             interface_nodes,
+            reference_orientation,
             mass: config.density * a,
             inertia: config.density * j,
             area: a,
@@ -310,5 +316,13 @@ impl SolidParticipant for RigidBody {
     }
     fn mean_velocity(&self) -> [f64; 2] {
         [self.trial.v[0], self.trial.v[1]]
+    }
+    fn orientation(&self) -> f64 {
+        let pi = std::f64::consts::PI;
+        let mut th = (self.reference_orientation + self.trial.q[2]).rem_euclid(pi);
+        if th > 0.5 * pi {
+            th -= pi;
+        }
+        th
     }
 }

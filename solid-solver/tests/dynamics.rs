@@ -262,4 +262,10 @@ fn capsule_case(time_integration: TimeIntegration) {
     assert!(v[1].abs() < 1e-5 * exact[0].abs(), "v_y {:e}", v[1]);
     assert!(((solid.area() - area0) / area0).abs() < 1e-6);
     assert!(solid.pressure().is_some());
+    // the capsule stands vertically; a symmetric load keeps it so
+    let o = solid.orientation();
+    assert!(
+        (o.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
+        "orientation {o}"
+    );
 }
