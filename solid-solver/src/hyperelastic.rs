@@ -174,7 +174,9 @@ impl HyperelasticSolid {
             }
         }
         let n_fixed = fixed.iter().filter(|&&f| f).count();
-        if integrator.is_none() && n_fixed < 3 {
+        let fixes_x = fixed.iter().step_by(2).any(|&f| f);
+        let fixes_y = fixed.iter().skip(1).step_by(2).any(|&f| f);
+        if integrator.is_none() && (n_fixed < 3 || !fixes_x || !fixes_y) {
             return Err(cfg(
                 "time_integration: a quasi-static solid needs supports that remove the rigid-body \
                  motions; this body is free-floating (no or too few supported dofs), which is \
