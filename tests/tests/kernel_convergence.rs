@@ -216,3 +216,63 @@ fn p2_poisson_on_channel_minus_capsule_converges_and_needs_curved_boundary() {
         last(&studies[2].l2)
     );
 }
+
+/// Timing probe, not a physics test: the kernel's signed LDLᵀ on the fluid
+/// solver's real seed Stokes matrix with the dof-graph AMD and with the
+/// node-grouped AMD ordering. Run with
+/// `cargo test --release -p ekfsi-tests --test kernel_convergence probe -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn probe_kernel_signed_ldlt_on_seed_stokes() {
+    use fem_kernel::linsolve::{FillOrdering, LinearSolver, SparseSolver};
+    for res in [6.0, 11.9] {
+        let mut s = fluid_solver::bench::seed_stokes_solver(res).unwrap();
+        let n_if = s.interface_nodes().len();
+        s.solve_flow(1e-4, &vec![[1e-4, 0.0]; n_if]).unwrap();
+        let a = s.system_matrix().clone();
+        let dofs = s.dofs();
+        let signs = dofs.ldlt_signs();
+        let two_n = 2 * dofs.n_nodes;
+        let groups: Vec<usize> = (0..a.n())
+            .map(|i| if i < two_n { i / 2 } else { i - two_n })
+            .collect();
+        let b: Vec<f64> = (0..a.n()).map(|i| ((i % 17) as f64 - 8.0) * 1e-3).collect();
+        for (name, ord) in [
+            ("dof AMD", FillOrdering::Amd),
+            (
+                "node-grouped AMD",
+                FillOrdering::GroupedAmd {
+                    group_of_dof: groups.clone(),
+                },
+            ),
+        ] {
+            let mut solver = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+                .with_ordering(ord);
+            solver.factorize(&a).unwrap();
+            let first = solver.timings();
+            let mut refac = Vec::new();
+            let mut solve = Vec::new();
+            for _ in 0..3 {
+                let t = std::time::Instant::now();
+                solver.factorize(&a).unwrap();
+                refac.push(t.elapsed().as_secs_f64());
+                let mut x = b.clone();
+                let t = std::time::Instant::now();
+                solver.solve_in_place(&a, &mut x).unwrap();
+                solve.push(t.elapsed().as_secs_f64());
+            }
+            refac.sort_by(|p, q| p.partial_cmp(q).unwrap());
+            solve.sort_by(|p, q| p.partial_cmp(q).unwrap());
+            println!(
+                "n = {:>7} {name:>17}: symbolic {:.3} s, first numeric {:.3} s, refactor {:.3} s, solve {:.3} s, L nnz {}, {:?}",
+                a.n(),
+                first.symbolic,
+                first.numeric,
+                refac[1],
+                solve[1],
+                solver.footprint().factor_nnz,
+                solver.last_solve_report()
+            );
+        }
+    }
+}
