@@ -14,9 +14,11 @@
 //!
 //! Checkpoints: the solver crates expose no complete state export yet (the solid's
 //! `set_state` drops the Newmark acceleration, the fluid and mesh motion have none), so a
-//! checkpoint stores the accepted window steps plus the coupler's own checkpoint, and
-//! `load_checkpoint` replays those windows (deterministic: sequential solvers, serial order)
-//! and then verifies the replayed coupler interface history against the stored one bit for bit.
+//! checkpoint stores every window attempt (step and outcome, failed attempts included) plus the
+//! coupler's own checkpoint, and `load_checkpoint` replays those attempts (deterministic:
+//! sequential solvers, fixed call order) and then verifies the replayed coupler interface
+//! history against the stored one bit for bit. A resume therefore costs the simulated time up to
+//! the checkpoint again; it is exact, and it refuses to continue when the replay differs.
 
 use crate::effects::{Effect, EffectReport};
 use crate::runner::{
@@ -580,8 +582,9 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
 
 #[derive(Serialize, Deserialize)]
 struct FsiCheckpoint {
-    /// Accepted window steps (s), in order.
-    steps: Vec<f64>,
+    /// Every window attempt in order: step (s) and whether it converged (failed attempts are
+    /// replayed too, so every solver sees the same sequence of calls).
+    steps: Vec<(f64, bool)>,
     /// The coupler's own checkpoint at the end of the last step.
     coupler: Vec<u8>,
 }
@@ -589,7 +592,7 @@ struct FsiCheckpoint {
 /// The coupled system as a [`CoupledStepper`].
 pub struct FsiStepper {
     pub built: Built,
-    steps: Vec<f64>,
+    steps: Vec<(f64, bool)>,
     vtu: bool,
 }
 
@@ -607,7 +610,7 @@ impl CoupledStepper for FsiStepper {
     fn step_window(&mut self, _t: f64, dt: f64) -> Result<WindowReport, WindowFailure> {
         match self.built.coupler.advance(dt) {
             Ok(r) => {
-                self.steps.push(dt);
+                self.steps.push((dt, true));
                 let residual = r
                     .relative_residuals
                     .last()
@@ -635,10 +638,13 @@ impl CoupledStepper for FsiStepper {
                     remeshed: r.remeshed,
                 })
             }
-            Err(e) => Err(WindowFailure {
-                reason: e.to_string(),
-                retry_with_smaller_step: true,
-            }),
+            Err(e) => {
+                self.steps.push((dt, false));
+                Err(WindowFailure {
+                    reason: e.to_string(),
+                    retry_with_smaller_step: true,
+                })
+            }
         }
     }
 
@@ -672,11 +678,13 @@ impl CoupledStepper for FsiStepper {
                 .map_err(|e| format!("checkpoint: {e}"))?;
         let t0 = Instant::now();
         let mut t = 0.0;
-        for (k, &dt) in ck.steps.iter().enumerate() {
-            self.step_window(t, dt).map_err(|f| {
-                format!("replaying window {k} (t = {t:.6e} s) failed: {}", f.reason)
-            })?;
-            t += dt;
+        for (k, &(dt, ok)) in ck.steps.iter().enumerate() {
+            match (self.step_window(t, dt), ok) {
+                (Ok(_), true) => t += dt,
+                (Err(_), false) => {}
+                (Ok(_), false) => return Err(format!("replaying attempt {k} (t = {t:.6e} s, dt = {dt:.3e} s): it converged now but failed in the original run; start over with --force")),
+                (Err(f), true) => return Err(format!("replaying window {k} (t = {t:.6e} s) failed: {}; start over with --force", f.reason)),
+            }
         }
         let stored = coupler::scheme::CouplerCheckpoint::from_bytes(&ck.coupler)
             .map_err(|e| format!("checkpoint: {e}"))?;
@@ -697,6 +705,58 @@ impl CoupledStepper for FsiStepper {
             return Ok(FrameFiles { files: Vec::new() });
         }
         crate::vtu::write_frames(self, dir, index)
+    }
+
+    fn electric_picture(
+        &mut self,
+        path: &Path,
+        title: &str,
+        window: [f64; 4],
+    ) -> Result<bool, String> {
+        let boundary = self.particle_boundary();
+        let mut f = lock(&self.built.fluid);
+        let Some(e) = f.solver.electric_field_magnitude() else {
+            return Ok(false);
+        };
+        let arrows: Vec<([f64; 2], [f64; 2])> = if f.solver.effects().dep {
+            let forces = f
+                .solver
+                .electric_interface_forces()
+                .map_err(|e| format!("DEP forces: {e}"))?;
+            let nodes = f.solver.interface_nodes().to_vec();
+            let mesh = f.solver.mesh();
+            // Every other node (vertices) keeps the picture readable.
+            nodes
+                .iter()
+                .zip(&forces)
+                .step_by(4)
+                .map(|(&n, g)| (mesh.nodes[n], *g))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let mesh = f.solver.mesh();
+        let locator = mesh_mover::PointLocator::new(mesh, &mesh.nodes);
+        let value = |x: [f64; 2]| -> Option<f64> {
+            let l = locator.locate(x)?;
+            if l.outside > 1e-9 {
+                return None;
+            }
+            let w = fem_kernel::element::p2_values(l.xi);
+            let el = &mesh.elements[l.element];
+            Some((0..6).map(|k| w[k] * e[el[k]]).sum())
+        };
+        crate::plots::scalar_field_picture(
+            path,
+            title,
+            "colour: abs(E) (V/m); arrows: Maxwell (DEP) nodal forces on the particle",
+            window,
+            &value,
+            &boundary,
+            &arrows,
+            crate::raster::VIRIDIS,
+        )?;
+        Ok(true)
     }
 
     fn fluid_velocity_at(&mut self, x: [f64; 2]) -> Option<[f64; 2]> {

@@ -313,3 +313,115 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 }
+
+/// Draws a non-negative scalar field (sequential colour map from 0 to its maximum) over the
+/// window `[x0, x1] × [y0, y1]` (m), the particle filled grey, and arrows (base m, vector in
+/// the field's force unit) scaled so the longest is 12 % of the window width.
+pub fn scalar_field_picture(
+    path: &Path,
+    title: &str,
+    caption: &str,
+    window: [f64; 4],
+    value: &dyn Fn([f64; 2]) -> Option<f64>,
+    particle: &[[f64; 2]],
+    arrows: &[([f64; 2], [f64; 2])],
+    map: ColourMap,
+) -> Result<(), String> {
+    let mut c = Canvas::new(1000, 640, WHITE);
+    let um = 1e6;
+    let data = [
+        window[0] * um,
+        window[1] * um,
+        window[2] * um,
+        window[3] * um,
+    ];
+    let ax = Axes::new_equal(&c, data);
+    let (l, t, r, b) = (
+        ax.px[0] as usize,
+        ax.px[1] as usize,
+        ax.px[2] as usize,
+        ax.px[3] as usize,
+    );
+    let mut vals = vec![f64::NAN; (r - l) * (b - t)];
+    let mut vmax: f64 = 0.0;
+    for py in t..b {
+        for px in l..r {
+            let d = ax.to_data([px as f64 + 0.5, py as f64 + 0.5]);
+            if let Some(v) = value([d[0] / um, d[1] / um]) {
+                if v.is_finite() {
+                    vals[(py - t) * (r - l) + (px - l)] = v;
+                    vmax = vmax.max(v);
+                }
+            }
+        }
+    }
+    let scale = if vmax > 0.0 { vmax } else { 1.0 };
+    for py in t..b {
+        for px in l..r {
+            let v = vals[(py - t) * (r - l) + (px - l)];
+            c.set(
+                px as i64,
+                py as i64,
+                if v.is_nan() {
+                    LIGHT_GREY
+                } else {
+                    map.at(v / scale)
+                },
+            );
+        }
+    }
+    let pp: Vec<[f64; 2]> = particle
+        .iter()
+        .map(|p| ax.to_px([p[0] * um, p[1] * um]))
+        .collect();
+    c.fill_polygon(&pp, GREY);
+    c.polygon_outline(&pp, 1.5, BLACK);
+    let amax = arrows
+        .iter()
+        .map(|a| (a.1[0] * a.1[0] + a.1[1] * a.1[1]).sqrt())
+        .fold(0.0, f64::max);
+    if amax > 0.0 {
+        let len_px = 0.12 * (ax.px[2] - ax.px[0]);
+        for (base, v) in arrows {
+            let p = ax.to_px([base[0] * um, base[1] * um]);
+            let (dx, dy) = (v[0] / amax * len_px, -v[1] / amax * len_px);
+            let q = [p[0] + dx, p[1] + dy];
+            c.line(p[0], p[1], q[0], q[1], 1.5, [255, 255, 255]);
+            let n = (dx * dx + dy * dy).sqrt().max(1e-9);
+            let (ux, uy) = (dx / n, dy / n);
+            let h = 5.0_f64.min(0.5 * n);
+            c.line(
+                q[0],
+                q[1],
+                q[0] - h * (ux - 0.5 * uy),
+                q[1] - h * (uy + 0.5 * ux),
+                1.5,
+                [255, 255, 255],
+            );
+            c.line(
+                q[0],
+                q[1],
+                q[0] - h * (ux + 0.5 * uy),
+                q[1] - h * (uy - 0.5 * ux),
+                1.5,
+                [255, 255, 255],
+            );
+        }
+    }
+    ax.draw(&mut c, "x (um)", "y (um)", title);
+    let (bx, by, bh) = (
+        ax.px[2] as i64 + 8,
+        ax.px[1] as i64,
+        (ax.px[3] - ax.px[1]) as i64,
+    );
+    if bx + 14 < c.width as i64 {
+        for k in 0..bh {
+            let s = 1.0 - k as f64 / bh.max(1) as f64;
+            c.rect(bx, by + k, bx + 12, by + k + 1, map.at(s));
+        }
+        c.text(bx - 10, by - 12, &format!("{:.2e}", scale), 1, BLACK);
+        c.text(bx, by + bh + 4, "0", 1, BLACK);
+    }
+    c.text(ax.px[0] as i64, c.height as i64 - 14, caption, 1, BLACK);
+    c.save_png(path)
+}

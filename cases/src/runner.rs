@@ -82,6 +82,16 @@ pub trait CoupledStepper {
     fn fluid_velocity_at(&mut self, _x: [f64; 2]) -> Option<[f64; 2]> {
         None
     }
+    /// Draws the electric field picture (|E| map with DEP traction arrows, seed fig. 5b
+    /// style) over `window` (m) into `path`; `Ok(false)` when there is no field.
+    fn electric_picture(
+        &mut self,
+        _path: &Path,
+        _title: &str,
+        _window: [f64; 4],
+    ) -> Result<bool, String> {
+        Ok(false)
+    }
 }
 
 /// How `run` treats the folder and the terminal.
@@ -518,6 +528,15 @@ fn write_output_row(
                     (c[1] + 0.8 * half_w).min(hh),
                 ];
                 let name = format!("flow_t{:.3}ms.png", state.t * 1e3);
+                let ename = format!("efield_t{:.3}ms.png", state.t * 1e3);
+                let etitle = format!(
+                    "{}  |E|, t = {} ms",
+                    scene.title,
+                    crate::raster::tick_label(state.t * 1e3)
+                );
+                stepper
+                    .electric_picture(&dir.join(&ename), &etitle, window)
+                    .map_err(RunError::Failed)?;
                 let available = stepper.fluid_velocity_at([window[0], c[1]]).is_some();
                 let cell = std::cell::RefCell::new(&mut *stepper);
                 let vel = |x: [f64; 2]| cell.borrow_mut().fluid_velocity_at(x);
