@@ -782,7 +782,15 @@ impl HyperelasticSolid {
             (r, min_j)
         };
 
-        let (mut r, min_j) = eval(self, &u, &p);
+        let (mut r, mut min_j) = eval(self, &u, &p);
+        if min_j <= 0.0 && u != u_n {
+            // the predictor (previous iterate or u_n + dt v_n) inverts an element:
+            // start from the accepted state instead
+            debug!("solid: initial guess inverts an element, restarting from u_n");
+            u = u_n.clone();
+            p = self.accepted.p.clone();
+            (r, min_j) = eval(self, &u, &p);
+        }
         if min_j <= 0.0 {
             return Err(SolidError::Inverted(
                 "the initial guess has an inverted element; reduce dt or the load".into(),
