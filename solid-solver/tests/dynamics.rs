@@ -269,3 +269,43 @@ fn capsule_case(time_integration: TimeIntegration) {
         "orientation {o}"
     );
 }
+
+/// The scene-level switch: the same mesh, interface and load through
+/// `build_solid` with `Rigid` or `NeoHookean` gives the same resultant motion
+/// (a uniform load has no deforming part worth speaking of on a stiff body).
+#[test]
+fn build_solid_switches_models_in_one_line() {
+    let (mesh, iface) = seed_capsule(3.0);
+    let total = [1e-7, 5e-8];
+    let f = uniform_nodal_forces(&mesh, &iface, total);
+    let mut velocities = Vec::new();
+    for material in [
+        MaterialModel::Rigid,
+        MaterialModel::NeoHookean {
+            shear_modulus: 500.0,
+        },
+    ] {
+        let mut model = build_solid(
+            mesh.clone(),
+            iface.clone(),
+            SolidConfig::free_particle(material, 1000.0),
+        )
+        .unwrap();
+        for _ in 0..5 {
+            model.save_state();
+            let m = model.solve_step(1e-4, &f).unwrap();
+            assert_eq!(m.displacement.len(), iface.len());
+            assert_eq!(m.velocity.len(), iface.len());
+            model.accept_step();
+        }
+        assert!((model.time() - 5e-4).abs() < 1e-15);
+        velocities.push(model.mean_velocity());
+    }
+    let (r, d) = (velocities[0], velocities[1]);
+    for c in 0..2 {
+        assert!(
+            (r[c] - d[c]).abs() < 1e-5 * r[c].abs(),
+            "rigid {r:?} vs neo-Hookean {d:?}"
+        );
+    }
+}
