@@ -8,6 +8,14 @@
 //! | interface traction σ_f·n + σ_E·n (eq. 12) as nodal forces | [`forces`] |
 //! | Navier–Stokes convection (u − u_mesh)·∇u (effect) | [`stokes`], Newton in [`solver`] |
 //! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`locate`] |
+//! | signed LDLᵀ with a node-graph AMD ordering (Stokes) | [`linear`] |
+//! | Stokes timing table vs DOLFINx + MUMPS | [`bench`] (`benches/stokes.rs`) |
+//!
+//! Conventions: velocity dofs `2·node + c`, pressure dofs `2·n_nodes + vertex`
+//! ([`stokes::TaylorHoodDofs`]); the viscous term is the symmetric-gradient form
+//! 2μ ε(u):ε(v), so natural conditions are tractions σ·n and the residual at the
+//! interface dofs is the true traction (variationally consistent nodal forces).
+//! Interface forces are the forces BY the fluid ON the particle.
 //!
 //! Units: SI at every public boundary (m, s, Pa, V, N/m per unit depth).
 

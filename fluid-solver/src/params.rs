@@ -221,7 +221,10 @@ pub enum FluidBoundaryKind {
     /// Opening, "normal flow, normal traction −p n": tangential velocity zero, normal
     /// traction `−pressure·n` (Pa). The part must be straight and axis-aligned.
     NormalFlow { pressure: f64 },
-    /// Plain do-nothing: traction σ·n = −pressure·n (Pa), both components natural.
+    /// Plain do-nothing in the stress form: traction σ·n = −pressure·n (Pa), both
+    /// components natural. (Not the "Laplacian" do-nothing μ∂u/∂n − pn = 0, which
+    /// would leave a developed profile unchanged; use `NormalFlow` for outflows of
+    /// developed channel flow.)
     TractionFree { pressure: f64 },
     /// Imposed inflow velocity (needs `pressure_flow`).
     Inflow(InflowProfile),

@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 use fem_kernel::meshgen::structured::rectangle;
 use fluid_solver::*;
 
-fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool) -> f64 {
+fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool, convection: bool) -> f64 {
     let mesh = common::rename_parts(
         rectangle([0.0, 0.0], 0.5, 1.0, 4, 16).unwrap(),
         [
@@ -39,6 +39,7 @@ fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool) -> f64 {
     };
     let effects = FluidEffects {
         fluid_inertia: true,
+        convection,
         ..Default::default()
     };
     let mut s = FluidSolver::new(mesh.clone(), vec![], params, effects, bc, None, options).unwrap();
@@ -80,17 +81,24 @@ fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool) -> f64 {
 
 #[test]
 fn bdf1_and_bdf2_converge_at_their_orders() {
-    orders(false);
+    orders(false, false);
 }
 
 /// The same mode on a mesh whose nodes oscillate in y (one period over the run):
 /// the explicit ALE term (u_mesh·∇)u* with second-order extrapolation keeps both orders.
 #[test]
 fn bdf_orders_hold_on_a_moving_mesh() {
-    orders(true);
+    orders(true, false);
 }
 
-fn orders(moving: bool) {
+/// With Navier–Stokes convection on (Newton, LU): (u·∇)u vanishes for this mode,
+/// and on the moving mesh the implicit ((u − u_mesh)·∇)u must reproduce the same orders.
+#[test]
+fn bdf_orders_hold_with_convection_on_a_moving_mesh() {
+    orders(true, true);
+}
+
+fn orders(moving: bool, convection: bool) {
     let t_end = 0.2;
     for (scheme, order, dts) in [
         (TimeScheme::Bdf1, 1.0, [0.02, 0.01, 0.005]),
@@ -98,11 +106,11 @@ fn orders(moving: bool) {
     ] {
         let e: Vec<f64> = dts
             .iter()
-            .map(|&dt| error_at_end(scheme, dt, t_end, moving))
+            .map(|&dt| error_at_end(scheme, dt, t_end, moving, convection))
             .collect();
         for i in 0..3 {
             println!(
-                "{scheme:?} dt = {:.4}: max relative error {:.3e}",
+                "moving {moving} convection {convection} {scheme:?} dt = {:.4}: max relative error {:.3e}",
                 dts[i], e[i]
             );
         }
