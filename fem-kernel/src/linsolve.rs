@@ -11,6 +11,20 @@
 //! identity of the shared pattern); numeric storage is reused too. The pattern
 //! must not change between factorisations of one solver unless a new pattern
 //! object is passed, which triggers a new symbolic analysis.
+//!
+//! Signed LDLᵀ details (measured on Taylor–Hood Stokes, see the tests):
+//! * pivots of the wrong sign, or below `ε·S`, become `±δ·S` with `δ = 1e-10`,
+//!   `ε = 1e-13` and `S` the largest Schur-complement estimate `Σ a_ij²/|a_ii|`
+//!   of the multiplier rows, so the regularisation is unit-independent;
+//! * a row whose only nonzero is its diagonal (eliminated Dirichlet dof, pinned
+//!   pressure) keeps its diagonal's sign whatever the caller's sign says;
+//! * iterative refinement is driven by the componentwise backward error
+//!   `maxᵢ |b − Ax|ᵢ / (|A||x| + |b|)ᵢ`: up to 3 steps, stopping at ≤ 1e-12 or on
+//!   stagnation; a final error above 1e-8 is [`LinearSolveError::Inaccurate`].
+//!
+//! Fill-reducing orderings for Cholesky/LDLᵀ: [`FillOrdering`] (dof-graph AMD,
+//! AMD on dof groups such as mesh nodes, or a given permutation). Caller-owned
+//! faer scratch (`MemBuffer`) is allocated with the symbolic analysis and reused.
 
 use crate::sparse::CscMatrix;
 
