@@ -97,6 +97,24 @@ pub enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Accuracy versus cost: a ladder of resolutions (mesh, dt or coupling tolerance) with the
+    /// finest level (and a Richardson estimate) as reference; table, orders, work-precision PNG.
+    Study {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// What to refine: mesh, dt or tol.
+        #[arg(long, default_value = "mesh")]
+        refine: String,
+        /// Number of levels (ratio 2 for mesh/dt, 10 for tol; the finest is the scene's).
+        #[arg(long, default_value_t = 3)]
+        levels: usize,
+        /// Simulated time of every level, s (default: the scene's end).
+        #[arg(long)]
+        end: Option<f64>,
+        /// Study folder.
+        #[arg(long, default_value = "ekfsi-study")]
+        out: PathBuf,
+    },
     /// Benchmark the default (or given) scene: wall time, time per window, iterations, memory.
     Bench {
         /// Scene file (default: built-in fig. 7b).
@@ -251,6 +269,16 @@ pub fn main() -> i32 {
             end,
             quiet,
         } => crate::figures::figure(n, out, force, end, quiet),
+        Command::Study {
+            scene,
+            refine,
+            levels,
+            end,
+            out,
+        } => match Scene::load(&scene) {
+            Ok(s) => crate::study::study(&s, &refine, levels, end, &out),
+            Err(lines) => input_errors(&lines),
+        },
         Command::Bench { scene, end } => {
             let s = match load_scene(scene.as_deref()) {
                 Ok(s) => s,

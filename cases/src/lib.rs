@@ -26,6 +26,7 @@ pub mod raster;
 pub mod runner;
 pub mod scene;
 pub mod shape;
+pub mod study;
 pub mod sweep;
 pub mod vtu;
 
