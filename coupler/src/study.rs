@@ -36,12 +36,13 @@ pub struct StudyRow {
 }
 
 /// Labels of the accelerations the study compares.
-pub const STUDY_ACCELERATIONS: [&str; 7] = [
+pub const STUDY_ACCELERATIONS: [&str; 8] = [
     "constant-0.5",
     "constant-opt",
     "aitken",
     "iqn-ils-no-reuse",
     "iqn-ils",
+    "iqn-ils-relaxed",
     "iqn-imvj",
     "rigid-mode",
 ];
@@ -63,6 +64,10 @@ fn make(label: &str, model: &FreeFloatingModel, dt: f64) -> Box<dyn Acceleration
             ..Default::default()
         })),
         "iqn-ils" => Box::new(IqnIls::new(IqnIlsConfig::default())),
+        "iqn-ils-relaxed" => Box::new(IqnIls::new(IqnIlsConfig {
+            unlearned_relaxation: 0.1,
+            ..Default::default()
+        })),
         "iqn-imvj" => Box::new(IqnImvj::new(IqnImvjConfig::default())),
         _ => Box::new(RigidModeCorrection::new(
             RigidModeCorrectionConfig::default(),

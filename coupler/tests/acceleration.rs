@@ -89,7 +89,15 @@ fn iqn_ils_terminates_within_n_plus_one_iterations_on_linear_problem() {
         let p = LinearFixedPoint::symmetric(&spread(n, -3.0, 0.9), 100 + n as u64);
         let layout = BlockLayout::single(n);
         // Filter limit small: the theorem is about exact arithmetic without dropped columns.
-        let mut qn = ils(0, 1e-12);
+        // Standard IQN-ILS (plain step on the unlearned complement, as preCICE): the theorem
+        // does not cover the relaxed-complement variant (default 0.1), checked separately below.
+        let mut qn = IqnIls::new(IqnIlsConfig {
+            time_windows_reused: 0,
+            filter_limit: 1e-12,
+            preconditioner: PreconditionerKind::Identity,
+            unlearned_relaxation: 1.0,
+            ..Default::default()
+        });
         qn.initialize(&layout);
         let mut h = |x: &[f64]| p.apply(x);
         let out = iterate_fixed_point(&mut h, &vec![0.0; n], &mut qn, 1e-9, 3 * n);
@@ -105,6 +113,26 @@ fn iqn_ils_terminates_within_n_plus_one_iterations_on_linear_problem() {
             out.iterations <= n + 2,
             "n = {n}: exact iterate needed {} evaluations > n + 1",
             out.iterations - 1
+        );
+        assert!(error_to_solution(&p, &out.x) < 1e-7);
+    }
+}
+
+#[test]
+fn relaxed_complement_iqn_ils_still_converges_fast_on_linear_problem() {
+    // The default (unlearned_relaxation = 0.1) trades the exact n + 1 termination for damped
+    // first iterations; on the same problems it must still converge within 2n evaluations.
+    for &n in &[5usize, 12, 30] {
+        let p = LinearFixedPoint::symmetric(&spread(n, -3.0, 0.9), 100 + n as u64);
+        let mut qn = ils(0, 1e-12);
+        qn.initialize(&BlockLayout::single(n));
+        let mut h = |x: &[f64]| p.apply(x);
+        let out = iterate_fixed_point(&mut h, &vec![0.0; n], &mut qn, 1e-9, 4 * n);
+        println!("n = {n}: relaxed complement needed {} evaluations", out.iterations);
+        assert!(
+            out.converged && out.iterations <= 2 * n,
+            "n = {n}: {} evaluations",
+            out.iterations
         );
         assert!(error_to_solution(&p, &out.x) < 1e-7);
     }

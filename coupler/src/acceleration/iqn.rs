@@ -119,6 +119,14 @@ impl Columns {
         }
     }
 
+    /// `Σ_k coeffs_k · V[ids_k]` (unscaled) added to `out`, for coefficients in QR order.
+    fn add_v_combination(&self, coeffs: &[f64], out: &mut [f64]) {
+        for (c, &id) in coeffs.iter().zip(self.qr.ids()) {
+            let p = self.position(id).expect("QR column ids are a subset of the stored ids");
+            axpy(*c, &self.v[p], out);
+        }
+    }
+
     /// `Σ_k coeffs_k · W[ids_k]` added to `out`, for coefficients in QR order.
     fn add_w_combination(&self, coeffs: &[f64], out: &mut [f64]) {
         for (c, &id) in coeffs.iter().zip(self.qr.ids()) {
@@ -143,6 +151,17 @@ pub struct IqnIlsConfig {
     pub preconditioner: PreconditionerKind,
     /// Relax at the first iteration of every window even when reused columns exist.
     pub force_initial_relaxation: bool,
+    /// Relaxation of the part of the residual the columns do not explain yet. Standard IQN-ILS
+    /// (preCICE) takes the plain fixed-point step there (1.0): `x_next = x̃ + W α`. With ω < 1,
+    /// `x_next = x + (W − V) α + ω (r + V α)`: secant step on the learned subspace, relaxed step
+    /// on its complement (an inverse-Jacobian initial guess `−ω I` instead of `−I`). For a
+    /// free-floating body, whose unlearned rigid modes have DN gains ≫ 1, this keeps the first
+    /// iterations of the first windows from throwing the particle by many radii.
+    /// Default 0.1 (differs from preCICE, which has no such option and behaves as 1.0): on the
+    /// seed capsule (neo-Hookean, G0 = 25 Pa, dt = 0.1 ms) 1.0 made the solid's Newton fail in
+    /// the third iteration of the first window (interface residual 1.5e-4 m, ~8 radii);
+    /// 0.1 converged it in 28 iterations.
+    pub unlearned_relaxation: f64,
 }
 
 impl Default for IqnIlsConfig {
@@ -154,6 +173,7 @@ impl Default for IqnIlsConfig {
             filter_limit: 1e-2,
             preconditioner: PreconditionerKind::ResidualSum,
             force_initial_relaxation: false,
+            unlearned_relaxation: 0.1,
         }
     }
 }
@@ -276,7 +296,17 @@ impl Acceleration for IqnIls {
         let mut neg_rs = self.preconditioner.scaled(layout, &r);
         neg_rs.iter_mut().for_each(|v| *v = -*v);
         let alpha = self.columns.qr.solve_least_squares(&neg_rs);
-        x_next.copy_from_slice(x_tilde);
+        let wc = self.config.unlearned_relaxation;
+        if wc == 1.0 {
+            x_next.copy_from_slice(x_tilde);
+        } else {
+            // x + ω r − (1 − ω) V α, then + W α below.
+            for i in 0..x.len() {
+                x_next[i] = x[i] + wc * r[i];
+            }
+            let scaled: Vec<f64> = alpha.iter().map(|a| -(1.0 - wc) * a).collect();
+            self.columns.add_v_combination(&scaled, x_next);
+        }
         self.columns.add_w_combination(&alpha, x_next);
         debug!(columns = m, filtered, "IQN-ILS step");
         AccelerationInfo {
