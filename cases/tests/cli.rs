@@ -336,6 +336,8 @@ fn short_coupled_run_writes_every_output() {
         "velocity.png",
         "angle_bend.png",
         "flow_t0.400ms.png",
+        "efield_t0.400ms.png",
+        "outlines.csv",
         "vtu/fluid_00000.vtu",
         "vtu/solid_00003.vtu",
     ] {
