@@ -24,15 +24,25 @@ fn main() {
     let dofs = s.dofs();
     println!("n = {n}, nnz = {}", a.pattern().nnz());
     let signs: Vec<i8> = dofs.ldlt_signs();
+    let relax_sets: [&[(usize, f64)]; 3] = [
+        &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)],
+        &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)],
+        &[(16, 1.0), (64, 0.6), (256, 0.3), (usize::MAX, 0.15)],
+    ];
+    let relax_idx: usize = std::env::args()
+        .nth(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(0);
     let run = |name: &str, ord: SymmetricOrdering<'_, usize>| {
         let t = Instant::now();
-        let sym = factorize_symbolic_cholesky(
-            a.as_faer().symbolic(),
-            Side::Lower,
-            ord,
-            CholeskySymbolicParams::default(),
-        )
-        .unwrap();
+        let params = CholeskySymbolicParams {
+            supernodal_params: faer::sparse::linalg::SymbolicSupernodalParams {
+                relax: Some(relax_sets[relax_idx]),
+            },
+            ..Default::default()
+        };
+        let sym =
+            factorize_symbolic_cholesky(a.as_faer().symbolic(), Side::Lower, ord, params).unwrap();
         let ts = t.elapsed().as_secs_f64();
         let mut l = vec![0.0; sym.len_val()];
         let mut buf =
@@ -82,7 +92,9 @@ fn main() {
             t.elapsed().as_secs_f64()
         );
     };
-    run("amd (dof graph)", SymmetricOrdering::Amd);
+    if relax_idx == 0 {
+        run("amd (dof graph)", SymmetricOrdering::Amd);
+    }
     // node-graph AMD: one supervariable per node (vertex: ux, uy, p; edge node: ux, uy)
     let t = Instant::now();
     let nn = mesh.n_nodes();

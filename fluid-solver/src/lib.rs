@@ -9,7 +9,7 @@
 //! | Navier–Stokes convection (u − u_mesh)·∇u (effect) | [`stokes`], Newton in [`solver`] |
 //! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`locate`] |
 //! | signed LDLᵀ with a node-graph AMD ordering (Stokes) | [`linear`] |
-//! | Stokes timing table vs DOLFINx + MUMPS | [`bench`] (`benches/stokes.rs`) |
+//! | Stokes timing table vs DOLFINx + MUMPS | [`mod@bench`] (`benches/stokes.rs`) |
 //!
 //! Conventions: velocity dofs `2·node + c`, pressure dofs `2·n_nodes + vertex`
 //! ([`stokes::TaylorHoodDofs`]); the viscous term is the symmetric-gradient form
