@@ -736,7 +736,9 @@ impl FluidSolver {
                         self.u_n
                             .iter()
                             .zip(um)
-                            .map(|(a, b)| [(1.0 + w) * a[0] - w * b[0], (1.0 + w) * a[1] - w * b[1]])
+                            .map(|(a, b)| {
+                                [(1.0 + w) * a[0] - w * b[0], (1.0 + w) * a[1] - w * b[1]]
+                            })
                             .collect()
                     }
                     _ => self.u_n.clone(),
@@ -779,7 +781,19 @@ impl FluidSolver {
             std::array::from_fn(|i| v[el[i]])
         };
         let uk_nodes: Option<Vec<[f64; 2]>> = convection.map(|(uk, _)| uk.to_vec());
-        for e in 0..self.mesh.n_elements() {
+        // A right-hand side without volume terms (steady Stokes, no body force) has
+        // only the boundary tractions below: skip the element loop then.
+        let volume_terms = matrix
+            || self.body_force.is_some()
+            || history.is_some()
+            || explicit_ale
+            || convection.is_some();
+        let n_loop = if volume_terms {
+            self.mesh.n_elements()
+        } else {
+            0
+        };
+        for e in 0..n_loop {
             let el = self.mesh.elements[e];
             let c = gather(&self.coords, &el);
             let h = history.map(|h| gather(h, &el));
