@@ -19,6 +19,9 @@ pub struct StokesBenchRow {
     pub resolution: f64,
     /// Taylor–Hood unknowns (2·nodes + vertices).
     pub unknowns: usize,
+    /// Solver set-up without the ordering (sparsity pattern, scatter map, boundary
+    /// tables), s.
+    pub setup: f64,
     /// Matrix + rhs assembly, s.
     pub assemble: f64,
     /// First factorisation incl. symbolic analysis, s.
@@ -32,9 +35,9 @@ pub struct StokesBenchRow {
 }
 
 impl StokesBenchRow {
-    /// Assemble + factor + solve, s.
+    /// Set-up + assemble + factor + solve, s.
     pub fn total(&self) -> f64 {
-        self.assemble + self.factor + self.solve
+        self.setup + self.assemble + self.factor + self.solve
     }
 }
 
@@ -49,8 +52,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Build the seed Stokes problem at `resolution`.
-pub fn seed_stokes_solver(resolution: f64) -> Result<FluidSolver, String> {
+/// The seed fluid mesh (100 × 50 µm channel, 12 × 2 µm capsule at 90° centred at
+/// (−20, 0) µm) at `resolution`, with its interface nodes.
+pub fn seed_mesh(resolution: f64) -> Result<(fem_kernel::mesh::TriMesh, Vec<usize>), String> {
     let a = 1e-6;
     let particle = ParticleSpec {
         shape: ParticleShape::Capsule {
@@ -67,9 +71,17 @@ pub fn seed_stokes_solver(resolution: f64) -> Result<FluidSolver, String> {
         false,
     )
     .map_err(|e| e.to_string())?;
+    Ok((m.fluid, m.interface.fluid_nodes))
+}
+
+/// Steady Stokes on a seed mesh (no electrics), seed water.
+pub fn seed_stokes_solver_on(
+    mesh: fem_kernel::mesh::TriMesh,
+    interface_nodes: Vec<usize>,
+) -> Result<FluidSolver, String> {
     FluidSolver::new(
-        m.fluid,
-        m.interface.fluid_nodes,
+        mesh,
+        interface_nodes,
         FluidParams::seed_water(),
         FluidEffects::default(),
         FlowBoundaryConditions::seed_channel(),
@@ -79,6 +91,12 @@ pub fn seed_stokes_solver(resolution: f64) -> Result<FluidSolver, String> {
     .map_err(|e| e.to_string())
 }
 
+/// Build the seed Stokes problem at `resolution`.
+pub fn seed_stokes_solver(resolution: f64) -> Result<FluidSolver, String> {
+    let (m, i) = seed_mesh(resolution)?;
+    seed_stokes_solver_on(m, i)
+}
+
 /// Run the benchmark: `repeats` fresh solvers per resolution (medians).
 pub fn stokes_benchmark(
     resolutions: &[f64],
@@ -86,10 +104,15 @@ pub fn stokes_benchmark(
 ) -> Result<Vec<StokesBenchRow>, String> {
     let mut rows = Vec::new();
     for &res in resolutions {
-        let (mut asm, mut fac, mut sol, mut refac) = (vec![], vec![], vec![], vec![]);
+        let (mut setup, mut asm, mut fac, mut sol, mut refac) =
+            (vec![], vec![], vec![], vec![], vec![]);
         let mut unknowns = 0;
         for _ in 0..repeats.max(1) {
-            let mut s = seed_stokes_solver(res)?;
+            let (mesh, iface) = seed_mesh(res)?;
+            let start = std::time::Instant::now();
+            let mut s = seed_stokes_solver_on(mesh, iface)?;
+            let t_new = start.elapsed().as_secs_f64();
+            setup.push(t_new - s.stokes_solver_timings().symbolic);
             unknowns = s.dofs().n_dofs();
             let n_if = s.interface_nodes().len();
             let v = vec![[1e-4, 0.0]; n_if];
@@ -123,6 +146,7 @@ pub fn stokes_benchmark(
         rows.push(StokesBenchRow {
             resolution: res,
             unknowns,
+            setup: median(setup),
             assemble: median(asm),
             factor: median(fac),
             solve: median(sol),
@@ -136,7 +160,7 @@ pub fn stokes_benchmark(
 /// The benchmark as a printable table.
 pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
     let mut s = String::from(
-        "| unknowns | assemble s | factor s (symbolic+numeric) | solve s | total s | refactor s (numeric only) | DOLFINx+MUMPS s | speed-up |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| unknowns | set-up s | assemble s | factor s (ordering+symbolic+numeric) | solve s | total s | refactor s (numeric only) | DOLFINx+MUMPS s | speed-up |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let (dx, sp) = match r.dolfinx {
@@ -144,8 +168,9 @@ pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
             None => ("–".into(), "–".into()),
         };
         s.push_str(&format!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
             r.unknowns,
+            r.setup,
             r.assemble,
             r.factor,
             r.solve,
