@@ -4,7 +4,7 @@
 //! (1) held fixed with slip on its surface it feels a net force along +x;
 //! (2) translating at U it feels a net force and torque that vanish as the
 //!     channel widens (wall effects decay with a/d; measured ~ (a/d)^2.5 for the force).
-//! Seed capsule (L_p = 12 µm, a = 1 µm) at 60°, E = 10 kV/m, ζ_p = −50 mV,
+//! Seed capsule (L_p = 12 µm, a = 1 µm) at 60°, 0° and 90°, E = 10 kV/m, ζ_p = −50 mV,
 //! channel length 3d, insulating no-slip walls (ζ_w = 0), meshes from
 //! `fem_kernel::meshgen::mesh_channel_with_particle`.
 
@@ -22,7 +22,7 @@ struct Row {
     nodes: usize,
 }
 
-fn run(d_over_a: f64) -> Row {
+fn run(d_over_a: f64, angle_deg: f64) -> Row {
     let a = 1e-6;
     let d = d_over_a * a;
     let l = 3.0 * d;
@@ -33,7 +33,7 @@ fn run(d_over_a: f64) -> Row {
             radius: a,
         },
         centre: [0.0, 0.0],
-        angle: 60f64.to_radians(),
+        angle: angle_deg.to_radians(),
     };
     let sizing = MeshSizing {
         h_interface: a / H_INT,
@@ -74,10 +74,17 @@ fn run(d_over_a: f64) -> Row {
 
 #[test]
 fn smoluchowski_force_and_torque_vanish_as_the_channel_widens() {
+    for angle in [60.0, 0.0, 90.0] {
+        check_orientation(angle);
+    }
+}
+
+fn check_orientation(angle: f64) {
     let params = FluidParams::seed_water();
     let u0 = -params.permittivity * params.zeta_particle * 1e4 / params.viscosity;
     let fs = params.viscosity * u0; // N/m
-    let rows: Vec<Row> = [25.0, 50.0, 100.0].iter().map(|&r| run(r)).collect();
+    let rows: Vec<Row> = [25.0, 50.0, 100.0].iter().map(|&r| run(r, angle)).collect();
+    println!("capsule at {angle}°");
     println!("  d/a   nodes    F_fixed/(μU0)          F_moving/(μU0)          T_moving/(μU0 a)");
     for r in &rows {
         println!(
