@@ -68,4 +68,7 @@ pub use acceleration::{Acceleration, AccelerationInfo};
 pub use error::CouplingError;
 pub use layout::{BlockKind, BlockLayout, ConvergenceCriterion, DataBlock, RelativeTo};
 pub use participant::{FluidParticipant, InterfaceMotion, ParticipantError, SolidParticipant};
-pub use scheme::{Coupler, CouplingConfig, SchemeKind, WindowReport};
+pub use scheme::{
+    Coupler, CouplerCheckpoint, CouplingConfig, GeometryCoupling, InterfaceState, SchemeKind, StageSeconds, WindowReport,
+};
+pub use transport::ParticipantLink;
