@@ -68,6 +68,11 @@ pub struct CouplingConfig {
     /// A window stops early as not converged when a residual block exceeds this factor times
     /// the larger of its first two iteration norms (divergence; default 1e8).
     pub divergence_factor: f64,
+    /// Diagnostic: evaluate the first iteration of every window twice (restore in between) and
+    /// report `‖H₁ − H₂‖/‖H‖` in [`WindowReport::repeatability`]. A participant whose
+    /// `restore` is incomplete, or whose solves are not deterministic, gives a non-zero value —
+    /// and quasi-Newton columns built from such a map are noise. Costs one extra evaluation.
+    pub repeatability_probe: bool,
     /// Extrapolation order of the initial guess (0 or 1).
     pub extrapolation_order: usize,
     /// Geometry coupling.
@@ -83,6 +88,7 @@ impl Default for CouplingConfig {
             displacement_convergence: ConvergenceCriterion::relative_increment(1e-6).with_absolute(1e-15),
             force_convergence: ConvergenceCriterion::relative_running_max(1e-6).with_absolute(1e-18),
             divergence_factor: 1e8,
+            repeatability_probe: false,
             extrapolation_order: 1,
             geometry: GeometryCoupling::Implicit,
         }
@@ -155,6 +161,9 @@ pub struct WindowReport {
     pub seconds: StageSeconds,
     /// True when the fluid mesh was regenerated during the window.
     pub remeshed: bool,
+    /// Relative difference of two evaluations of the first iteration (when
+    /// `CouplingConfig::repeatability_probe` is on; 0 for deterministic participants).
+    pub repeatability: Option<f64>,
 }
 
 impl WindowReport {
@@ -556,68 +565,98 @@ impl Coupler {
                     return Err(self.fail_window(e));
                 }
             }
-            let d = &x[..n];
-            let velocity = match self
-                .solid
-                .call(Request::SolidVelocity {
-                    dt,
-                    displacement: d.to_vec(),
-                })
-                .and_then(|r| expect_velocity(r, n))
-            {
-                Ok(v) => v,
-                Err(e) => return Err(self.fail_window(e)),
+            let passes = if self.config.repeatability_probe && it == 1 {
+                2
+            } else {
+                1
             };
-            let fluid_req = Request::FluidIteration {
-                dt,
-                move_mesh: move_each_iteration,
-                displacement: d.to_vec(),
-                velocity,
-            };
-            let outcome: Result<(Vec<f64>, InterfaceMotion), CouplingError> = (|| {
-                if parallel {
-                    // Jacobi: both at once.
-                    self.fluid.post(fluid_req)?;
-                    self.solid.post(Request::SolidIteration {
-                        dt,
-                        forces: x[n..].to_vec(),
-                    })?;
-                    let fr = self.fluid.collect();
-                    let sr = self.solid.collect();
-                    let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
-                    let (motion, s) = expect_motion(sr?)?;
-                    report.seconds.mesh += m;
-                    report.seconds.electric += e;
-                    report.seconds.fluid += fl;
-                    report.seconds.solid += s;
-                    report.remeshed |= rm;
-                    Ok((forces, motion))
-                } else {
-                    // Gauss–Seidel: fluid, then solid with the fluid's forces.
-                    let (forces, m, e, fl, rm) = expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
-                    report.seconds.mesh += m;
-                    report.seconds.electric += e;
-                    report.seconds.fluid += fl;
-                    report.remeshed |= rm;
-                    if forces.len() != n || !all_finite(&forces) {
-                        return Err(CouplingError::NonFinite {
-                            window: self.window,
-                            iteration: it,
-                            what: format!("fluid forces (length {}, expected {n})", forces.len()),
-                        });
+            let mut first_output: Option<Vec<f64>> = None;
+            let mut evaluated = None;
+            for pass in 0..passes {
+                if pass > 0 {
+                    if let Err(e) = self.both(Request::Restore) {
+                        return Err(self.fail_window(e));
                     }
-                    let (motion, s) = expect_motion(self.solid.call(Request::SolidIteration {
-                        dt,
-                        forces: forces.clone(),
-                    })?)?;
-                    report.seconds.solid += s;
-                    Ok((forces, motion))
                 }
-            })();
-            let (forces, motion) = match outcome {
-                Ok(v) => v,
-                Err(e) => return Err(self.fail_window(e)),
-            };
+                let d = &x[..n];
+                let velocity = match self
+                    .solid
+                    .call(Request::SolidVelocity {
+                        dt,
+                        displacement: d.to_vec(),
+                    })
+                    .and_then(|r| expect_velocity(r, n))
+                {
+                    Ok(v) => v,
+                    Err(e) => return Err(self.fail_window(e)),
+                };
+                let fluid_req = Request::FluidIteration {
+                    dt,
+                    move_mesh: move_each_iteration,
+                    displacement: d.to_vec(),
+                    velocity,
+                };
+                let outcome: Result<(Vec<f64>, InterfaceMotion), CouplingError> = (|| {
+                    if parallel {
+                        // Jacobi: both at once.
+                        self.fluid.post(fluid_req)?;
+                        self.solid.post(Request::SolidIteration {
+                            dt,
+                            forces: x[n..].to_vec(),
+                        })?;
+                        let fr = self.fluid.collect();
+                        let sr = self.solid.collect();
+                        let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
+                        let (motion, s) = expect_motion(sr?)?;
+                        report.seconds.mesh += m;
+                        report.seconds.electric += e;
+                        report.seconds.fluid += fl;
+                        report.seconds.solid += s;
+                        report.remeshed |= rm;
+                        Ok((forces, motion))
+                    } else {
+                        // Gauss–Seidel: fluid, then solid with the fluid's forces.
+                        let (forces, m, e, fl, rm) = expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
+                        report.seconds.mesh += m;
+                        report.seconds.electric += e;
+                        report.seconds.fluid += fl;
+                        report.remeshed |= rm;
+                        if forces.len() != n || !all_finite(&forces) {
+                            return Err(CouplingError::NonFinite {
+                                window: self.window,
+                                iteration: it,
+                                what: format!("fluid forces (length {}, expected {n})", forces.len()),
+                            });
+                        }
+                        let (motion, s) = expect_motion(self.solid.call(Request::SolidIteration {
+                            dt,
+                            forces: forces.clone(),
+                        })?)?;
+                        report.seconds.solid += s;
+                        Ok((forces, motion))
+                    }
+                })();
+                let (forces, motion) = match outcome {
+                    Ok(v) => v,
+                    Err(e) => return Err(self.fail_window(e)),
+                };
+                if pass + 1 < passes {
+                    first_output = Some(motion.displacement.iter().chain(&forces).copied().collect());
+                }
+                evaluated = Some((forces, motion));
+            }
+            let (forces, motion) = evaluated.expect("at least one pass");
+            if let Some(first) = first_output {
+                let second: Vec<f64> = motion.displacement.iter().chain(&forces).copied().collect();
+                let diff: Vec<f64> = first.iter().zip(&second).map(|(a, b)| a - b).collect();
+                let scale = norm(&second).max(f64::MIN_POSITIVE);
+                report.repeatability = Some(norm(&diff) / scale);
+                debug!(
+                    window = self.window,
+                    repeatability = norm(&diff) / scale,
+                    "repeatability probe"
+                );
+            }
             let ok_len = forces.len() == n && motion.displacement.len() == n && motion.velocity.len() == n;
             if !ok_len || !all_finite(&forces) || !all_finite(&motion.displacement) || !all_finite(&motion.velocity) {
                 let e = CouplingError::NonFinite {

@@ -315,3 +315,58 @@ fn explicit_scheme_is_first_order_for_a_heavy_particle() {
     let rate = (e1 / e2).log2();
     assert!(rate > 0.7 && rate < 1.5, "observed order {rate}");
 }
+
+#[test]
+fn repeatability_probe_is_zero_for_deterministic_participants_and_flags_stateful_ones() {
+    use coupler::participant::{FluidParticipant, InterfaceMotion, ParticipantError};
+    // A fluid that forgets to restore: each solve adds a drifting offset (1 % of the force).
+    struct Leaky(SyntheticFluid, f64);
+    impl FluidParticipant for Leaky {
+        fn interface_len(&self) -> usize {
+            self.0.interface_len()
+        }
+        fn begin_window(&mut self, t: f64, dt: f64) -> Result<(), ParticipantError> {
+            self.0.begin_window(t, dt)
+        }
+        fn restore(&mut self) -> Result<(), ParticipantError> {
+            Ok(())
+        }
+        fn solve_flow(&mut self, dt: f64, m: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError> {
+            self.1 += 0.01;
+            Ok(self
+                .0
+                .solve_flow(dt, m)?
+                .into_iter()
+                .map(|f| f * (1.0 + self.1))
+                .collect())
+        }
+        fn accept_window(&mut self) -> Result<(), ParticipantError> {
+            Ok(())
+        }
+    }
+    let m = model();
+    let config = CouplingConfig {
+        repeatability_probe: true,
+        ..Default::default()
+    };
+    let mut good = Coupler::new(
+        config.clone(),
+        ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
+        ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())),
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+    )
+    .unwrap();
+    let r = good.advance(1e-4).unwrap();
+    assert_eq!(r.repeatability, Some(0.0));
+    let mut leaky = Coupler::new(
+        config,
+        ParticipantLink::inline_fluid(Leaky(SyntheticFluid::new(m.clone()), 0.0)),
+        ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())),
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+    )
+    .unwrap();
+    let r = leaky.advance(1e-4);
+    let rep = leaky.last_report().unwrap().repeatability.unwrap();
+    println!("leaky fluid: repeatability {rep:e}, outcome ok = {}", r.is_ok());
+    assert!(rep > 1e-3, "a 1 % drift between identical evaluations must show");
+}
