@@ -30,6 +30,10 @@ pub struct StokesBenchRow {
     pub solve: f64,
     /// Numeric refactorisation reusing the symbolic part (moved mesh), s.
     pub refactor: f64,
+    /// Process CPU time (user + system, /proc/self/stat, 10 ms ticks) of set-up +
+    /// assemble + factor + solve, s: less sensitive than wall time to other jobs on
+    /// the machine (NaN where /proc is unavailable).
+    pub cpu_total: f64,
     /// DOLFINx + MUMPS reference (assemble + factor + solve), s, if known for this size.
     pub dolfinx: Option<f64>,
 }
@@ -46,6 +50,25 @@ pub const DOLFINX_MUMPS: [(usize, f64); 3] = [(21_000, 0.23), (84_000, 0.87), (3
 
 /// Mesh resolutions giving ≈ 21k, 84k, 306k Taylor–Hood unknowns on the seed geometry.
 pub const RESOLUTIONS: [f64; 3] = [2.84, 6.2, 12.2];
+
+/// User + system CPU seconds of this process (Linux /proc), NaN elsewhere.
+pub fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // fields after the parenthesised command name; utime, stime are fields 14, 15
+    let Some(rest) = stat.rsplit_once(')').map(|r| r.1) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    match (
+        f.get(11).and_then(|v| v.parse::<f64>().ok()),
+        f.get(12).and_then(|v| v.parse::<f64>().ok()),
+    ) {
+        (Some(u), Some(s)) => (u + s) / 100.0,
+        _ => f64::NAN,
+    }
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -107,8 +130,10 @@ pub fn stokes_benchmark(
         let (mut setup, mut asm, mut fac, mut sol, mut refac) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut unknowns = 0;
+        let mut cpu = Vec::new();
         for _ in 0..repeats.max(1) {
             let (mesh, iface) = seed_mesh(res)?;
+            let cpu0 = process_cpu_seconds();
             let start = std::time::Instant::now();
             let mut s = seed_stokes_solver_on(mesh, iface)?;
             let t_new = start.elapsed().as_secs_f64();
@@ -120,6 +145,7 @@ pub fn stokes_benchmark(
             s.solve_flow(1e-4, &v).map_err(|e| e.to_string())?;
             let t1 = s.timings();
             let l1 = s.stokes_solver_timings();
+            cpu.push(process_cpu_seconds() - cpu0);
             asm.push(t1.assembly - t0.assembly);
             // ordering (done at set-up) + symbolic + numeric
             fac.push(l1.symbolic + l1.numeric);
@@ -151,6 +177,7 @@ pub fn stokes_benchmark(
             factor: median(fac),
             solve: median(sol),
             refactor: median(refac),
+            cpu_total: median(cpu),
             dolfinx,
         });
     }
@@ -160,15 +187,19 @@ pub fn stokes_benchmark(
 /// The benchmark as a printable table.
 pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
     let mut s = String::from(
-        "| unknowns | set-up s | assemble s | factor s (ordering+symbolic+numeric) | solve s | total s | refactor s (numeric only) | DOLFINx+MUMPS s | speed-up |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| unknowns | set-up s | assemble s | factor s (ordering+symbolic+numeric) | solve s | total s | refactor s (numeric only) | CPU s of total | DOLFINx+MUMPS s | speed-up (wall) | speed-up (CPU) |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
-        let (dx, sp) = match r.dolfinx {
-            Some(d) => (format!("{d:.2}"), format!("{:.1}×", d / r.total())),
-            None => ("–".into(), "–".into()),
+        let (dx, sp, spc) = match r.dolfinx {
+            Some(d) => (
+                format!("{d:.2}"),
+                format!("{:.1}×", d / r.total()),
+                format!("{:.1}×", d / r.cpu_total),
+            ),
+            None => ("–".into(), "–".into(), "–".into()),
         };
         s.push_str(&format!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} | {} | {} |\n",
             r.unknowns,
             r.setup,
             r.assemble,
@@ -176,8 +207,10 @@ pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
             r.solve,
             r.total(),
             r.refactor,
+            r.cpu_total,
             dx,
-            sp
+            sp,
+            spc
         ));
     }
     s
