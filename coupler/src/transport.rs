@@ -277,6 +277,24 @@ pub fn dispatch_solid<P: SolidParticipant + ?Sized>(p: &mut P, request: Request)
     })
 }
 
+/// Runs a dispatch, turning a panic of the participant into a `Failed` reply (so the coupler
+/// gets an error naming the panic instead of a closed channel).
+fn guarded(f: impl FnOnce() -> Option<Reply>) -> Option<Reply> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic payload".into());
+            Some(Reply::Failed {
+                message: format!("participant panicked: {msg}"),
+            })
+        }
+    }
+}
+
 /// Serves a fluid participant over a transport until `Shutdown` (or the peer disappears).
 pub fn serve_fluid<P: FluidParticipant + ?Sized>(
     p: &mut P,
@@ -284,7 +302,7 @@ pub fn serve_fluid<P: FluidParticipant + ?Sized>(
 ) -> Result<(), CouplingError> {
     loop {
         let req = transport.recv()?;
-        match dispatch_fluid(p, req) {
+        match guarded(|| dispatch_fluid(p, req)) {
             Some(reply) => transport.send(reply)?,
             None => return Ok(()),
         }
@@ -298,7 +316,7 @@ pub fn serve_solid<P: SolidParticipant + ?Sized>(
 ) -> Result<(), CouplingError> {
     loop {
         let req = transport.recv()?;
-        match dispatch_solid(p, req) {
+        match guarded(|| dispatch_solid(p, req)) {
             Some(reply) => transport.send(reply)?,
             None => return Ok(()),
         }

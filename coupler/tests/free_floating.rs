@@ -370,3 +370,50 @@ fn repeatability_probe_is_zero_for_deterministic_participants_and_flags_stateful
     println!("leaky fluid: repeatability {rep:e}, outcome ok = {}", r.is_ok());
     assert!(rep > 1e-3, "a 1 % drift between identical evaluations must show");
 }
+
+#[test]
+fn participant_panic_on_its_thread_becomes_an_error() {
+    use coupler::participant::{InterfaceMotion, ParticipantError, SolidParticipant};
+    struct Panicky(SyntheticSolid);
+    impl SolidParticipant for Panicky {
+        fn interface_len(&self) -> usize {
+            self.0.interface_len()
+        }
+        fn reference_interface_coords(&self) -> Vec<f64> {
+            self.0.reference_interface_coords()
+        }
+        fn interface_velocity(&self, dt: f64, d: &[f64]) -> Result<Vec<f64>, ParticipantError> {
+            self.0.interface_velocity(dt, d)
+        }
+        fn begin_window(&mut self, t: f64, dt: f64) -> Result<(), ParticipantError> {
+            self.0.begin_window(t, dt)
+        }
+        fn restore(&mut self) -> Result<(), ParticipantError> {
+            self.0.restore()
+        }
+        fn solve(&mut self, _dt: f64, _f: &[f64]) -> Result<InterfaceMotion, ParticipantError> {
+            panic!("tangent assembly index out of bounds")
+        }
+        fn accept_window(&mut self) -> Result<(), ParticipantError> {
+            self.0.accept_window()
+        }
+    }
+    let m = model();
+    let mut c = Coupler::new(
+        CouplingConfig::default(),
+        ParticipantLink::spawn_fluid(SyntheticFluid::new(m.clone())),
+        ParticipantLink::spawn_solid(Panicky(SyntheticSolid::new(m.clone()))),
+        Box::new(IqnIls::new(IqnIlsConfig::default())),
+    )
+    .unwrap();
+    match c.advance(1e-4) {
+        Err(CouplingError::Participant { participant, message }) => {
+            assert_eq!(participant, "solid");
+            assert!(
+                message.contains("panicked") && message.contains("tangent assembly"),
+                "{message}"
+            );
+        }
+        other => panic!("expected a participant error, got {other:?}"),
+    }
+}
