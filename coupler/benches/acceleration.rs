@@ -7,8 +7,8 @@
 use std::time::Instant;
 
 use coupler::acceleration::{
-    Acceleration, Aitken, AitkenConfig, IqnIls, IqnIlsConfig, IqnImvj, IqnImvjConfig, RigidModeCorrection,
-    RigidModeCorrectionConfig, WindowContext,
+    Acceleration, Aitken, AitkenConfig, IqnIls, IqnIlsConfig, IqnImvj, IqnImvjConfig,
+    RigidModeCorrection, RigidModeCorrectionConfig, WindowContext,
 };
 use coupler::layout::{BlockKind, BlockLayout, DataBlock};
 use coupler::scheme::SchemeKind;
@@ -30,7 +30,12 @@ fn h(x: &[f64], out: &mut [f64]) {
 }
 
 /// Median seconds per `accelerate` call with `columns` columns in the history.
-fn time_acceleration(make: &dyn Fn(usize) -> Box<dyn Acceleration>, n: usize, columns: usize, reps: usize) -> f64 {
+fn time_acceleration(
+    make: &dyn Fn(usize) -> Box<dyn Acceleration>,
+    n: usize,
+    columns: usize,
+    reps: usize,
+) -> f64 {
     let layout = BlockLayout::new(vec![DataBlock {
         kind: BlockKind::Displacement,
         len: n,
@@ -77,7 +82,12 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for &n in &[1_000usize, 10_000, 100_000] {
         let reps = if n >= 100_000 { 11 } else { 31 };
-        let aitken = time_acceleration(&|_| Box::new(Aitken::new(AitkenConfig::default())), n, 5, reps);
+        let aitken = time_acceleration(
+            &|_| Box::new(Aitken::new(AitkenConfig::default())),
+            n,
+            5,
+            reps,
+        );
         let rigid = time_acceleration(
             &|n| {
                 let coords: Vec<f64> = (0..n / 2)
@@ -86,7 +96,10 @@ fn main() {
                         [t.cos(), t.sin()]
                     })
                     .collect();
-                Box::new(RigidModeCorrection::new(RigidModeCorrectionConfig::default(), coords))
+                Box::new(RigidModeCorrection::new(
+                    RigidModeCorrectionConfig::default(),
+                    coords,
+                ))
             },
             n,
             5,
@@ -122,7 +135,9 @@ fn main() {
         );
         println!("| {n} | {aitken:.2e} | {rigid:.2e} | {ils10:.2e} | {ils50:.2e} | {imvj:.2e} |");
     }
-    println!("\n## Free-floating synthetic DN model (32 nodes, seed capsule): iterations per window\n");
+    println!(
+        "\n## Free-floating synthetic DN model (32 nodes, seed capsule): iterations per window\n"
+    );
     let rows = free_floating_study(
         32,
         &[1e-3, 1e-4, 1e-5],

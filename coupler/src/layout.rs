@@ -99,7 +99,9 @@ impl BlockLayout {
 
     /// Euclidean norm of each block of `x`.
     pub fn block_norms(&self, x: &[f64]) -> Vec<f64> {
-        (0..self.n_blocks()).map(|b| norm(&x[self.range(b)])).collect()
+        (0..self.n_blocks())
+            .map(|b| norm(&x[self.range(b)]))
+            .collect()
     }
 }
 

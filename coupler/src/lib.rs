@@ -69,6 +69,7 @@ pub use error::CouplingError;
 pub use layout::{BlockKind, BlockLayout, ConvergenceCriterion, DataBlock, RelativeTo};
 pub use participant::{FluidParticipant, InterfaceMotion, ParticipantError, SolidParticipant};
 pub use scheme::{
-    Coupler, CouplerCheckpoint, CouplingConfig, GeometryCoupling, InterfaceState, SchemeKind, StageSeconds, WindowReport,
+    Coupler, CouplerCheckpoint, CouplingConfig, GeometryCoupling, InterfaceState, SchemeKind,
+    StageSeconds, WindowReport,
 };
 pub use transport::ParticipantLink;

@@ -245,7 +245,9 @@ mod tests {
     use super::*;
 
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     }
 
@@ -253,7 +255,9 @@ mod tests {
     fn qr_least_squares_matches_normal_equations_after_deletions() {
         let n = 40;
         let mut seed = 7u64;
-        let cols: Vec<Vec<f64>> = (0..6).map(|_| (0..n).map(|_| lcg(&mut seed)).collect()).collect();
+        let cols: Vec<Vec<f64>> = (0..6)
+            .map(|_| (0..n).map(|_| lcg(&mut seed)).collect())
+            .collect();
         let b: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
         let mut qr = FilteredQr::new();
         for (i, c) in cols.iter().enumerate() {
@@ -270,7 +274,10 @@ mod tests {
             axpy(-alpha[k], &cols[c], &mut res);
         }
         for &c in &keep {
-            assert!(dot(&cols[c], &res).abs() < 1e-12, "normal equations violated");
+            assert!(
+                dot(&cols[c], &res).abs() < 1e-12,
+                "normal equations violated"
+            );
         }
         // Q stays orthonormal after the Givens deletions.
         for i in 0..qr.q.len() {
@@ -293,6 +300,9 @@ mod tests {
         let mut qr = FilteredQr::new();
         assert_eq!(qr.append(0, &a, 1e-2), AppendOutcome::Appended);
         assert_eq!(qr.append(1, &b, 1e-2), AppendOutcome::Dependent);
-        assert_eq!(qr.append(2, &[0.0, 1.0, 0.0], 1e-2), AppendOutcome::Appended);
+        assert_eq!(
+            qr.append(2, &[0.0, 1.0, 0.0], 1e-2),
+            AppendOutcome::Appended
+        );
     }
 }

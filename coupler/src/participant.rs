@@ -71,7 +71,11 @@ pub trait FluidParticipant: Send {
     /// Mesh-mover hook, called before the fluid solve: move the fluid mesh so that its
     /// interface nodes sit at reference + `interface_displacement` (m) at the window end, and
     /// set the ALE mesh velocity. Default: nothing (fixed mesh).
-    fn move_mesh(&mut self, _dt: f64, _interface_displacement: &[f64]) -> Result<MeshMoveReport, ParticipantError> {
+    fn move_mesh(
+        &mut self,
+        _dt: f64,
+        _interface_displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError> {
         Ok(MeshMoveReport::default())
     }
     /// Electric potential solve on the current mesh (no-op when no effect needs φ).
@@ -80,7 +84,11 @@ pub trait FluidParticipant: Send {
     }
     /// Fluid solve with the interface motion at the window end (displacement m, velocity m/s);
     /// returns the nodal forces exerted by the fluid on the particle, N/m, flat.
-    fn solve_flow(&mut self, dt: f64, motion: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError>;
+    fn solve_flow(
+        &mut self,
+        dt: f64,
+        motion: &InterfaceMotion,
+    ) -> Result<Vec<f64>, ParticipantError>;
     /// The window converged: push histories and advance.
     fn accept_window(&mut self) -> Result<(), ParticipantError>;
 }
@@ -98,14 +106,22 @@ pub trait SolidParticipant: Send {
     /// The coupler calls it at every iteration so that the fluid sees a velocity consistent
     /// with the (accelerated) displacement iterate; at the fixed point it equals the velocity
     /// the solid returns from `solve`. Must not change the participant's state.
-    fn interface_velocity(&self, dt: f64, interface_displacement: &[f64]) -> Result<Vec<f64>, ParticipantError>;
+    fn interface_velocity(
+        &self,
+        dt: f64,
+        interface_displacement: &[f64],
+    ) -> Result<Vec<f64>, ParticipantError>;
     /// Start of a window: save the state.
     fn begin_window(&mut self, time: f64, dt: f64) -> Result<(), ParticipantError>;
     /// Return to the saved state.
     fn restore(&mut self) -> Result<(), ParticipantError>;
     /// Solve the window with interface nodal forces (N/m, flat) → interface motion at the
     /// window end.
-    fn solve(&mut self, dt: f64, interface_forces: &[f64]) -> Result<InterfaceMotion, ParticipantError>;
+    fn solve(
+        &mut self,
+        dt: f64,
+        interface_forces: &[f64],
+    ) -> Result<InterfaceMotion, ParticipantError>;
     /// The window converged: push histories and advance.
     fn accept_window(&mut self) -> Result<(), ParticipantError>;
 }

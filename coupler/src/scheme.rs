@@ -85,8 +85,10 @@ impl Default for CouplingConfig {
             scheme: SchemeKind::SerialImplicit,
             max_iterations: 50,
             min_iterations: 1,
-            displacement_convergence: ConvergenceCriterion::relative_increment(1e-6).with_absolute(1e-15),
-            force_convergence: ConvergenceCriterion::relative_running_max(1e-6).with_absolute(1e-18),
+            displacement_convergence: ConvergenceCriterion::relative_increment(1e-6)
+                .with_absolute(1e-15),
+            force_convergence: ConvergenceCriterion::relative_running_max(1e-6)
+                .with_absolute(1e-18),
             divergence_factor: 1e8,
             repeatability_probe: false,
             extrapolation_order: 1,
@@ -176,8 +178,13 @@ impl WindowReport {
     /// One CSV row; multi-block residuals are joined with ';'.
     pub fn csv_row(&self) -> String {
         let join = |v: Option<&Vec<f64>>| {
-            v.map(|r| r.iter().map(|x| format!("{x:.6e}")).collect::<Vec<_>>().join(";"))
-                .unwrap_or_default()
+            v.map(|r| {
+                r.iter()
+                    .map(|x| format!("{x:.6e}"))
+                    .collect::<Vec<_>>()
+                    .join(";")
+            })
+            .unwrap_or_default()
         };
         let s = &self.seconds;
         format!(
@@ -223,7 +230,8 @@ pub struct CouplerCheckpoint {
 impl CouplerCheckpoint {
     /// bincode 2 bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
-        bincode::serde::encode_to_vec(self, bincode::config::standard()).expect("in-memory encoding cannot fail")
+        bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .expect("in-memory encoding cannot fail")
     }
 
     /// From bytes written by [`CouplerCheckpoint::to_bytes`].
@@ -260,7 +268,13 @@ fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool),
             electric_seconds,
             flow_seconds,
             remeshed,
-        } => Ok((forces, mesh_seconds, electric_seconds, flow_seconds, remeshed)),
+        } => Ok((
+            forces,
+            mesh_seconds,
+            electric_seconds,
+            flow_seconds,
+            remeshed,
+        )),
         other => Err(CouplingError::Transport(format!(
             "{who}: expected forces, got {other:?}"
         ))),
@@ -440,12 +454,17 @@ impl Coupler {
                 self.acceleration.name()
             )));
         }
-        if c.history.is_empty() || c.history.iter().any(|(_, s)| s.displacement.len() != self.n) {
+        if c.history.is_empty()
+            || c.history
+                .iter()
+                .any(|(_, s)| s.displacement.len() != self.n)
+        {
             return Err(CouplingError::Checkpoint(
                 "interface history does not match the interface length".into(),
             ));
         }
-        self.acceleration.restore_checkpoint(&c.acceleration_state)?;
+        self.acceleration
+            .restore_checkpoint(&c.acceleration_state)?;
         self.window = c.window;
         self.time = c.time;
         self.history = c.history.iter().cloned().collect();
@@ -463,7 +482,12 @@ impl Coupler {
         let (dt_last, _) = self.history.back().unwrap();
         let (_, prev) = &self.history[self.history.len() - 2];
         let ratio = if *dt_last > 0.0 { dt / dt_last } else { 0.0 };
-        let ex = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x + ratio * (x - y)).collect::<Vec<_>>();
+        let ex = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| x + ratio * (x - y))
+                .collect::<Vec<_>>()
+        };
         InterfaceState {
             displacement: ex(&last.displacement, &prev.displacement),
             velocity: ex(&last.velocity, &prev.velocity),
@@ -503,7 +527,10 @@ impl Coupler {
         let n = self.n;
         let prediction = self.extrapolate(dt);
         let accepted = self.state().clone();
-        self.both(Request::BeginWindow { time: self.time, dt })?;
+        self.both(Request::BeginWindow {
+            time: self.time,
+            dt,
+        })?;
         let coords: Vec<f64> = self
             .reference_coords
             .iter()
@@ -520,10 +547,17 @@ impl Coupler {
             window: self.window,
             time: self.time,
             dt,
-            block_names: self.layout.blocks().iter().map(|b| b.kind.name().to_string()).collect(),
+            block_names: self
+                .layout
+                .blocks()
+                .iter()
+                .map(|b| b.kind.name().to_string())
+                .collect(),
             ..Default::default()
         };
-        if self.config.geometry == GeometryCoupling::Lagged && self.config.scheme != SchemeKind::Explicit {
+        if self.config.geometry == GeometryCoupling::Lagged
+            && self.config.scheme != SchemeKind::Explicit
+        {
             let r = self.fluid.call(Request::MoveMesh {
                 dt,
                 displacement: accepted.displacement.clone(),
@@ -536,8 +570,8 @@ impl Coupler {
                 Err(e) => return Err(self.fail_window(e)),
             }
         }
-        let move_each_iteration =
-            self.config.geometry == GeometryCoupling::Implicit || self.config.scheme == SchemeKind::Explicit;
+        let move_each_iteration = self.config.geometry == GeometryCoupling::Implicit
+            || self.config.scheme == SchemeKind::Explicit;
         let parallel = self.config.scheme == SchemeKind::ParallelImplicit;
 
         // Fixed-point iterate x.
@@ -616,7 +650,8 @@ impl Coupler {
                         Ok((forces, motion))
                     } else {
                         // Gauss–Seidel: fluid, then solid with the fluid's forces.
-                        let (forces, m, e, fl, rm) = expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
+                        let (forces, m, e, fl, rm) =
+                            expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
                         report.seconds.mesh += m;
                         report.seconds.electric += e;
                         report.seconds.fluid += fl;
@@ -625,23 +660,29 @@ impl Coupler {
                             return Err(CouplingError::NonFinite {
                                 window: self.window,
                                 iteration: it,
-                                what: format!("fluid forces (length {}, expected {n})", forces.len()),
+                                what: format!(
+                                    "fluid forces (length {}, expected {n})",
+                                    forces.len()
+                                ),
                             });
                         }
-                        let (motion, s) = expect_motion(self.solid.call(Request::SolidIteration {
-                            dt,
-                            forces: forces.clone(),
-                        })?)?;
+                        let (motion, s) =
+                            expect_motion(self.solid.call(Request::SolidIteration {
+                                dt,
+                                forces: forces.clone(),
+                            })?)?;
                         report.seconds.solid += s;
                         Ok((forces, motion))
                     }
-                })();
+                })(
+                );
                 let (forces, motion) = match outcome {
                     Ok(v) => v,
                     Err(e) => return Err(self.fail_window(e)),
                 };
                 if pass + 1 < passes {
-                    first_output = Some(motion.displacement.iter().chain(&forces).copied().collect());
+                    first_output =
+                        Some(motion.displacement.iter().chain(&forces).copied().collect());
                 }
                 evaluated = Some((forces, motion));
             }
@@ -657,8 +698,13 @@ impl Coupler {
                     "repeatability probe"
                 );
             }
-            let ok_len = forces.len() == n && motion.displacement.len() == n && motion.velocity.len() == n;
-            if !ok_len || !all_finite(&forces) || !all_finite(&motion.displacement) || !all_finite(&motion.velocity) {
+            let ok_len =
+                forces.len() == n && motion.displacement.len() == n && motion.velocity.len() == n;
+            if !ok_len
+                || !all_finite(&forces)
+                || !all_finite(&motion.displacement)
+                || !all_finite(&motion.velocity)
+            {
                 let e = CouplingError::NonFinite {
                     window: self.window,
                     iteration: it,
@@ -700,7 +746,11 @@ impl Coupler {
                             BlockKind::Force => &accepted.forces,
                             _ => &accepted.displacement,
                         };
-                        let inc: Vec<f64> = x_tilde[range].iter().zip(base).map(|(a, b)| a - b).collect();
+                        let inc: Vec<f64> = x_tilde[range]
+                            .iter()
+                            .zip(base)
+                            .map(|(a, b)| a - b)
+                            .collect();
                         norm(&inc)
                     }
                 };
@@ -794,7 +844,9 @@ impl Coupler {
     /// Changes the iteration cap (e.g. before retrying a failed window).
     pub fn set_max_iterations(&mut self, max_iterations: usize) -> Result<(), CouplingError> {
         if max_iterations == 0 {
-            return Err(CouplingError::Config("`max_iterations` must be at least 1".into()));
+            return Err(CouplingError::Config(
+                "`max_iterations` must be at least 1".into(),
+            ));
         }
         self.config.max_iterations = max_iterations;
         Ok(())

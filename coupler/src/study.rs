@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use crate::acceleration::{
-    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, IqnImvj, IqnImvjConfig,
-    RigidModeCorrection, RigidModeCorrectionConfig,
+    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, IqnImvj,
+    IqnImvjConfig, RigidModeCorrection, RigidModeCorrectionConfig,
 };
 use crate::scheme::{Coupler, CouplingConfig, SchemeKind};
 use crate::synthetic::{FreeFloatingModel, FreeFloatingParams, SyntheticFluid, SyntheticSolid};
@@ -86,7 +86,9 @@ pub fn free_floating_study(
     windows: usize,
     max_iterations: usize,
 ) -> Vec<StudyRow> {
-    let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(n_nodes)));
+    let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(
+        n_nodes,
+    )));
     let mut rows = Vec::new();
     for &dt in dts {
         let g = model.modal_gains(dt);

@@ -23,7 +23,9 @@ use std::sync::Arc;
 
 use crate::acceleration::rigid_modes;
 use crate::linalg::{axpy, dot, norm};
-use crate::participant::{FluidParticipant, InterfaceMotion, MeshMoveReport, ParticipantError, SolidParticipant};
+use crate::participant::{
+    FluidParticipant, InterfaceMotion, MeshMoveReport, ParticipantError, SolidParticipant,
+};
 
 /// Parameters of the free-floating-body model (SI, per unit depth).
 #[derive(Clone, Debug, PartialEq)]
@@ -105,7 +107,10 @@ impl FreeFloatingModel {
         let theta: Vec<f64> = (0..n)
             .map(|k| 2.0 * std::f64::consts::PI * k as f64 / n as f64)
             .collect();
-        let coords: Vec<f64> = theta.iter().flat_map(|t| [a * t.cos(), a * t.sin()]).collect();
+        let coords: Vec<f64> = theta
+            .iter()
+            .flat_map(|t| [a * t.cos(), a * t.sin()])
+            .collect();
         let mut basis: Vec<Vec<f64>> = rigid_modes(&coords).into_iter().collect();
         let mut wavenumber: Vec<i64> = vec![-1, -1, -1];
         let try_add = |basis: &mut Vec<Vec<f64>>, mut v: Vec<f64>| -> bool {
@@ -235,7 +240,9 @@ impl FreeFloatingModel {
     /// `C v`.
     pub fn apply_drag(&self, v: &[f64]) -> Vec<f64> {
         let dim = self.dim();
-        (0..dim).map(|p| dot(&self.drag[p * dim..(p + 1) * dim], v)).collect()
+        (0..dim)
+            .map(|p| dot(&self.drag[p * dim..(p + 1) * dim], v))
+            .collect()
     }
 
     /// Fluid forces for an interface velocity: `f = −C (v − u_slip)`, N/m.
@@ -249,7 +256,13 @@ impl FreeFloatingModel {
     }
 
     /// Solid BDF1 step: `(M/dt² + K) w = f + M (v_n/dt + w_n/dt²)`; returns (w, v).
-    pub fn solid_step(&self, dt: f64, forces: &[f64], w_n: &[f64], v_n: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    pub fn solid_step(
+        &self,
+        dt: f64,
+        forces: &[f64],
+        w_n: &[f64],
+        v_n: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
         let m = self.node_mass;
         let rhs: Vec<f64> = (0..self.dim())
             .map(|i| forces[i] + m * (v_n[i] / dt + w_n[i] / (dt * dt)))
@@ -369,7 +382,11 @@ impl FluidParticipant for SyntheticFluid {
         self.mesh_moves.fetch_add(1, Ordering::Relaxed);
         Ok(MeshMoveReport::default())
     }
-    fn solve_flow(&mut self, _dt: f64, motion: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError> {
+    fn solve_flow(
+        &mut self,
+        _dt: f64,
+        motion: &InterfaceMotion,
+    ) -> Result<Vec<f64>, ParticipantError> {
         Ok(self.model.fluid_forces(&motion.velocity))
     }
     fn accept_window(&mut self) -> Result<(), ParticipantError> {
@@ -439,10 +456,9 @@ impl SolidParticipant for SyntheticSolid {
         })
     }
     fn accept_window(&mut self) -> Result<(), ParticipantError> {
-        let (w, v) = self
-            .last
-            .take()
-            .ok_or_else(|| ParticipantError("accept_window before any solve in the window".into()))?;
+        let (w, v) = self.last.take().ok_or_else(|| {
+            ParticipantError("accept_window before any solve in the window".into())
+        })?;
         self.w_n = w;
         self.v_n = v;
         Ok(())

@@ -65,7 +65,10 @@ pub enum Reply {
         remeshed: bool,
     },
     /// Motion with the solve time, s.
-    Motion { motion: InterfaceMotion, seconds: f64 },
+    Motion {
+        motion: InterfaceMotion,
+        seconds: f64,
+    },
     /// Interface velocity, m/s (answer to `SolidVelocity`).
     Velocity { velocity: Vec<f64> },
     /// The participant failed.
@@ -99,12 +102,16 @@ pub fn channel_pair<A, B>() -> (ChannelTransport<A, B>, ChannelTransport<B, A>) 
 impl<Out: Send, In: Send> Transport<Out, In> for ChannelTransport<Out, In> {
     fn send(&mut self, message: Out) -> Result<(), CouplingError> {
         self.tx.send(message).map_err(|_| {
-            CouplingError::Transport("channel closed: the participant thread has stopped (did it panic?)".into())
+            CouplingError::Transport(
+                "channel closed: the participant thread has stopped (did it panic?)".into(),
+            )
         })
     }
     fn recv(&mut self) -> Result<In, CouplingError> {
         self.rx.recv().map_err(|_| {
-            CouplingError::Transport("channel closed: the participant thread has stopped (did it panic?)".into())
+            CouplingError::Transport(
+                "channel closed: the participant thread has stopped (did it panic?)".into(),
+            )
         })
     }
 }
@@ -128,13 +135,18 @@ impl<Out, In> TcpTransport<Out, In> {
     }
 
     /// Connects to `addr` (e.g. "127.0.0.1:40123"), retrying for up to `timeout`.
-    pub fn connect(addr: impl ToSocketAddrs + Clone, timeout: Duration) -> Result<Self, CouplingError> {
+    pub fn connect(
+        addr: impl ToSocketAddrs + Clone,
+        timeout: Duration,
+    ) -> Result<Self, CouplingError> {
         let deadline = Instant::now() + timeout;
         loop {
             match TcpStream::connect(addr.clone()) {
                 Ok(s) => return Self::new(s),
                 Err(e) if Instant::now() >= deadline => {
-                    return Err(CouplingError::Transport(format!("cannot connect to the coupler: {e}")))
+                    return Err(CouplingError::Transport(format!(
+                        "cannot connect to the coupler: {e}"
+                    )))
                 }
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
             }
@@ -142,7 +154,9 @@ impl<Out, In> TcpTransport<Out, In> {
     }
 }
 
-impl<Out: Serialize + Send, In: DeserializeOwned + Send> Transport<Out, In> for TcpTransport<Out, In> {
+impl<Out: Serialize + Send, In: DeserializeOwned + Send> Transport<Out, In>
+    for TcpTransport<Out, In>
+{
     fn send(&mut self, message: Out) -> Result<(), CouplingError> {
         let payload = bincode::serde::encode_to_vec(&message, bincode::config::standard())
             .map_err(|e| CouplingError::Transport(format!("encode: {e}")))?;
@@ -175,7 +189,9 @@ impl<Out: Serialize + Send, In: DeserializeOwned + Send> Transport<Out, In> for 
 }
 
 fn failed(e: impl std::fmt::Display) -> Reply {
-    Reply::Failed { message: e.to_string() }
+    Reply::Failed {
+        message: e.to_string(),
+    }
 }
 
 /// Executes one request on a fluid participant. `None` for `Shutdown`.
@@ -223,7 +239,10 @@ pub fn dispatch_fluid<P: FluidParticipant + ?Sized>(p: &mut P, request: Request)
                 return Some(failed(format!("electric solve: {e}")));
             }
             let t2 = Instant::now();
-            let motion = InterfaceMotion { displacement, velocity };
+            let motion = InterfaceMotion {
+                displacement,
+                velocity,
+            };
             match p.solve_flow(dt, &motion) {
                 Ok(forces) => Reply::Forces {
                     forces,
@@ -266,10 +285,12 @@ pub fn dispatch_solid<P: SolidParticipant + ?Sized>(p: &mut P, request: Request)
             },
             Err(e) => failed(e),
         },
-        Request::SolidVelocity { dt, displacement } => match p.interface_velocity(dt, &displacement) {
-            Ok(velocity) => Reply::Velocity { velocity },
-            Err(e) => failed(e),
-        },
+        Request::SolidVelocity { dt, displacement } => {
+            match p.interface_velocity(dt, &displacement) {
+                Ok(velocity) => Reply::Velocity { velocity },
+                Err(e) => failed(e),
+            }
+        }
         Request::MoveMesh { .. } | Request::FluidIteration { .. } => {
             failed("a fluid request was sent to the solid participant")
         }
@@ -325,13 +346,19 @@ pub fn serve_solid<P: SolidParticipant + ?Sized>(
 
 /// Connects to a coupler listening on `addr` and serves a fluid participant (helper for a
 /// participant running in its own OS process).
-pub fn connect_and_serve_fluid<P: FluidParticipant + ?Sized>(addr: SocketAddr, p: &mut P) -> Result<(), CouplingError> {
+pub fn connect_and_serve_fluid<P: FluidParticipant + ?Sized>(
+    addr: SocketAddr,
+    p: &mut P,
+) -> Result<(), CouplingError> {
     let mut t = TcpTransport::<Reply, Request>::connect(addr, Duration::from_secs(30))?;
     serve_fluid(p, &mut t)
 }
 
 /// Connects to a coupler listening on `addr` and serves a solid participant.
-pub fn connect_and_serve_solid<P: SolidParticipant + ?Sized>(addr: SocketAddr, p: &mut P) -> Result<(), CouplingError> {
+pub fn connect_and_serve_solid<P: SolidParticipant + ?Sized>(
+    addr: SocketAddr,
+    p: &mut P,
+) -> Result<(), CouplingError> {
     let mut t = TcpTransport::<Reply, Request>::connect(addr, Duration::from_secs(30))?;
     serve_solid(p, &mut t)
 }
@@ -425,7 +452,11 @@ impl ParticipantLink {
     }
 
     /// Waits (up to `timeout`) for a participant process to connect to `listener`.
-    pub fn accept_tcp(name: &str, listener: &TcpListener, timeout: Duration) -> Result<Self, CouplingError> {
+    pub fn accept_tcp(
+        name: &str,
+        listener: &TcpListener,
+        timeout: Duration,
+    ) -> Result<Self, CouplingError> {
         listener
             .set_nonblocking(true)
             .map_err(|e| CouplingError::Transport(e.to_string()))?;
@@ -436,7 +467,10 @@ impl ParticipantLink {
                     stream
                         .set_nonblocking(false)
                         .map_err(|e| CouplingError::Transport(e.to_string()))?;
-                    return Ok(Self::new(name, Box::new(TcpTransport::<Request, Reply>::new(stream)?)));
+                    return Ok(Self::new(
+                        name,
+                        Box::new(TcpTransport::<Request, Reply>::new(stream)?),
+                    ));
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
                     if Instant::now() >= deadline {

@@ -5,8 +5,8 @@
 //! (n = dimension) in exact arithmetic. Tolerances are relative residuals ‖H(x) − x‖/‖H(x)‖.
 
 use coupler::acceleration::{
-    iterate_fixed_point, Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, IqnImvj,
-    IqnImvjConfig, PreconditionerKind, WindowContext,
+    iterate_fixed_point, Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls,
+    IqnIlsConfig, IqnImvj, IqnImvjConfig, PreconditionerKind, WindowContext,
 };
 use coupler::linalg::norm;
 use coupler::synthetic::LinearFixedPoint;
@@ -14,7 +14,9 @@ use coupler::BlockLayout;
 
 /// Eigenvalues evenly spread in [lo, hi].
 fn spread(n: usize, lo: f64, hi: f64) -> Vec<f64> {
-    (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect()
+    (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect()
 }
 
 fn ils(reused: usize, limit: f64) -> IqnIls {
@@ -128,7 +130,10 @@ fn relaxed_complement_iqn_ils_still_converges_fast_on_linear_problem() {
         qn.initialize(&BlockLayout::single(n));
         let mut h = |x: &[f64]| p.apply(x);
         let out = iterate_fixed_point(&mut h, &vec![0.0; n], &mut qn, 1e-9, 4 * n);
-        println!("n = {n}: relaxed complement needed {} evaluations", out.iterations);
+        println!(
+            "n = {n}: relaxed complement needed {} evaluations",
+            out.iterations
+        );
         assert!(
             out.converged && out.iterations <= 2 * n,
             "n = {n}: {} evaluations",
@@ -139,7 +144,11 @@ fn relaxed_complement_iqn_ils_still_converges_fast_on_linear_problem() {
 }
 
 /// Runs `windows` windows of x = A x + b_w with b drifting slowly; returns iterations per window.
-fn drifting_windows(acc: &mut dyn Acceleration, p: &LinearFixedPoint, windows: usize) -> Vec<usize> {
+fn drifting_windows(
+    acc: &mut dyn Acceleration,
+    p: &LinearFixedPoint,
+    windows: usize,
+) -> Vec<usize> {
     let n = p.n;
     acc.initialize(&BlockLayout::single(n));
     let mut x0 = vec![0.0; n];
@@ -222,7 +231,9 @@ fn filter_keeps_least_squares_well_conditioned_when_columns_repeat() {
                 dt: 1.0,
                 interface_coords: None,
             });
-            let x0: Vec<f64> = (0..n).map(|i| 1e-9 * ((i + w as usize) as f64).cos()).collect();
+            let x0: Vec<f64> = (0..n)
+                .map(|i| 1e-9 * ((i + w as usize) as f64).cos())
+                .collect();
             let h = |x: &[f64]| p.apply(x);
             // Track the conditioning after every step.
             let mut x = x0.clone();
@@ -275,7 +286,10 @@ fn checkpoint_restores_quasi_newton_history_exactly() {
     restored.initialize(&layout);
     restored.restore_checkpoint(&bytes).unwrap();
     assert_eq!(restored.columns(), qn.columns());
-    assert!(restored.columns() > 0, "history must survive the checkpoint");
+    assert!(
+        restored.columns() > 0,
+        "history must survive the checkpoint"
+    );
     let x = vec![0.3; n];
     let xt = p.apply(&x);
     let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);

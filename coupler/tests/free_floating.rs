@@ -8,8 +8,8 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
 use coupler::acceleration::{
-    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, RigidModeCorrection,
-    RigidModeCorrectionConfig,
+    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig,
+    RigidModeCorrection, RigidModeCorrectionConfig,
 };
 use coupler::linalg::norm;
 use coupler::scheme::{Coupler, CouplingConfig, GeometryCoupling, SchemeKind};
@@ -21,7 +21,12 @@ fn model() -> Arc<FreeFloatingModel> {
     Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(32)))
 }
 
-fn coupler_with(m: &Arc<FreeFloatingModel>, scheme: SchemeKind, acc: Box<dyn Acceleration>, threaded: bool) -> Coupler {
+fn coupler_with(
+    m: &Arc<FreeFloatingModel>,
+    scheme: SchemeKind,
+    acc: Box<dyn Acceleration>,
+    threaded: bool,
+) -> Coupler {
     let config = CouplingConfig {
         scheme,
         max_iterations: 60,
@@ -43,7 +48,9 @@ fn coupler_with(m: &Arc<FreeFloatingModel>, scheme: SchemeKind, acc: Box<dyn Acc
 
 /// Runs `windows` windows; returns iterations per window (Err on the first failure).
 fn run(c: &mut Coupler, dt: f64, windows: usize) -> Result<Vec<usize>, CouplingError> {
-    (0..windows).map(|_| c.advance(dt).map(|r| r.iterations)).collect()
+    (0..windows)
+        .map(|_| c.advance(dt).map(|r| r.iterations))
+        .collect()
 }
 
 /// Monolithic reference trajectory: displacement after `windows` steps.
@@ -68,9 +75,16 @@ fn plain_dn_gains_match_design_estimates() {
     // DESIGN.md §7: rigid modes ≈ dt R/M ≈ 43 at 0.1 ms; first bending mode ≈ C/(dt K) ≈ 2.
     let m = model();
     let g = m.modal_gains(1e-4);
-    assert!((g[0] - 1e-2 * 1e-4 / 2.3e-8).abs() < 0.5, "translation gain {}", g[0]);
+    assert!(
+        (g[0] - 1e-2 * 1e-4 / 2.3e-8).abs() < 0.5,
+        "translation gain {}",
+        g[0]
+    );
     let max_def = g[3..].iter().cloned().fold(0.0, f64::max);
-    assert!(max_def > 1.0 && max_def < 3.0, "largest deformation gain {max_def}");
+    assert!(
+        max_def > 1.0 && max_def < 3.0,
+        "largest deformation gain {max_def}"
+    );
 }
 
 #[test]
@@ -118,7 +132,9 @@ fn constant_relaxation_fails_and_reports_not_converged() {
             ..
         }) => {
             assert!(iterations <= 60);
-            println!("constant 0.5: stopped after {iterations} iterations, residual {residual_norms:?}");
+            println!(
+                "constant 0.5: stopped after {iterations} iterations, residual {residual_norms:?}"
+            );
         }
         other => panic!("constant relaxation 0.5 with rigid gain 43 must fail, got {other:?}"),
     }
@@ -195,7 +211,10 @@ fn serial_and_parallel_reach_the_same_fixed_point() {
 #[test]
 fn geometry_coupling_calls_mesh_hook_per_iteration_or_per_window() {
     let m = model();
-    for (geometry, per_iteration) in [(GeometryCoupling::Implicit, true), (GeometryCoupling::Lagged, false)] {
+    for (geometry, per_iteration) in [
+        (GeometryCoupling::Implicit, true),
+        (GeometryCoupling::Lagged, false),
+    ] {
         let fluid = SyntheticFluid::new(m.clone());
         let counter = fluid.mesh_move_counter();
         let config = CouplingConfig {
@@ -261,7 +280,10 @@ fn coupler_checkpoint_round_trips_and_rejects_other_acceleration() {
     let back = coupler::scheme::CouplerCheckpoint::from_bytes(&bytes).unwrap();
     assert_eq!(back.to_bytes(), bytes);
     assert_eq!(
-        (back.window, back.history.last().unwrap().1.displacement.clone()),
+        (
+            back.window,
+            back.history.last().unwrap().1.displacement.clone()
+        ),
         (3, c.state().displacement.clone())
     );
     assert!(!back.acceleration_state.is_empty());
@@ -301,7 +323,12 @@ fn explicit_scheme_is_first_order_for_a_heavy_particle() {
     let m = Arc::new(FreeFloatingModel::new(p));
     let err = |dt: f64| {
         let windows = (2e-3 / dt).round() as usize;
-        let mut c = coupler_with(&m, SchemeKind::Explicit, Box::new(ConstantRelaxation::new(1.0)), false);
+        let mut c = coupler_with(
+            &m,
+            SchemeKind::Explicit,
+            Box::new(ConstantRelaxation::new(1.0)),
+            false,
+        );
         let its = run(&mut c, dt, windows).unwrap();
         assert!(its.iter().all(|&i| i == 1), "explicit: one pass per window");
         rel_diff(&c.state().displacement, &monolithic(&m, dt, windows))
@@ -331,7 +358,11 @@ fn repeatability_probe_is_zero_for_deterministic_participants_and_flags_stateful
         fn restore(&mut self) -> Result<(), ParticipantError> {
             Ok(())
         }
-        fn solve_flow(&mut self, dt: f64, m: &InterfaceMotion) -> Result<Vec<f64>, ParticipantError> {
+        fn solve_flow(
+            &mut self,
+            dt: f64,
+            m: &InterfaceMotion,
+        ) -> Result<Vec<f64>, ParticipantError> {
             self.1 += 0.01;
             Ok(self
                 .0
@@ -367,8 +398,14 @@ fn repeatability_probe_is_zero_for_deterministic_participants_and_flags_stateful
     .unwrap();
     let r = leaky.advance(1e-4);
     let rep = leaky.last_report().unwrap().repeatability.unwrap();
-    println!("leaky fluid: repeatability {rep:e}, outcome ok = {}", r.is_ok());
-    assert!(rep > 1e-3, "a 1 % drift between identical evaluations must show");
+    println!(
+        "leaky fluid: repeatability {rep:e}, outcome ok = {}",
+        r.is_ok()
+    );
+    assert!(
+        rep > 1e-3,
+        "a 1 % drift between identical evaluations must show"
+    );
 }
 
 #[test]
@@ -407,7 +444,10 @@ fn participant_panic_on_its_thread_becomes_an_error() {
     )
     .unwrap();
     match c.advance(1e-4) {
-        Err(CouplingError::Participant { participant, message }) => {
+        Err(CouplingError::Participant {
+            participant,
+            message,
+        }) => {
             assert_eq!(participant, "solid");
             assert!(
                 message.contains("panicked") && message.contains("tangent assembly"),

@@ -72,7 +72,9 @@ fn two_processes_over_loopback_match_threaded_run() {
             scheme,
             ..Default::default()
         };
-        let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(NODES)));
+        let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(
+            NODES,
+        )));
         let threaded = Coupler::new(
             config.clone(),
             ParticipantLink::spawn_fluid(SyntheticFluid::new(model.clone())),
@@ -86,12 +88,26 @@ fn two_processes_over_loopback_match_threaded_run() {
         let solid_listener = TcpListener::bind("127.0.0.1:0").unwrap();
         let fluid_child = spawn("fluid", &fluid_listener);
         let solid_child = spawn("solid", &solid_listener);
-        let fluid = ParticipantLink::accept_tcp("fluid", &fluid_listener, Duration::from_secs(20)).unwrap();
-        let solid = ParticipantLink::accept_tcp("solid", &solid_listener, Duration::from_secs(20)).unwrap();
-        let remote = Coupler::new(config, fluid, solid, Box::new(IqnIls::new(IqnIlsConfig::default()))).unwrap();
+        let fluid =
+            ParticipantLink::accept_tcp("fluid", &fluid_listener, Duration::from_secs(20)).unwrap();
+        let solid =
+            ParticipantLink::accept_tcp("solid", &solid_listener, Duration::from_secs(20)).unwrap();
+        let remote = Coupler::new(
+            config,
+            fluid,
+            solid,
+            Box::new(IqnIls::new(IqnIlsConfig::default())),
+        )
+        .unwrap();
         let (h_proc, its_proc) = history(remote);
-        assert!(wait(fluid_child), "fluid process must exit cleanly after Shutdown");
-        assert!(wait(solid_child), "solid process must exit cleanly after Shutdown");
+        assert!(
+            wait(fluid_child),
+            "fluid process must exit cleanly after Shutdown"
+        );
+        assert!(
+            wait(solid_child),
+            "solid process must exit cleanly after Shutdown"
+        );
 
         println!("{scheme:?}: iterations threaded {its_thread:?}, processes {its_proc:?}");
         assert_eq!(its_thread, its_proc);

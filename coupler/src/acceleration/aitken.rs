@@ -3,7 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind};
+use super::{
+    decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind,
+};
 use crate::error::CouplingError;
 use crate::layout::BlockLayout;
 use crate::linalg::dot;
@@ -75,7 +77,10 @@ impl Acceleration for Aitken {
         self.previous_scaled_residual = None;
     }
     fn accelerate(&mut self, x: &[f64], x_tilde: &[f64], x_next: &mut [f64]) -> AccelerationInfo {
-        let layout = self.layout.as_ref().expect("Aitken::initialize must be called first");
+        let layout = self
+            .layout
+            .as_ref()
+            .expect("Aitken::initialize must be called first");
         let r: Vec<f64> = x_tilde.iter().zip(x).map(|(a, b)| a - b).collect();
         let first = self.previous_scaled_residual.is_none();
         self.preconditioner.observe(layout, x_tilde, &r, first);
@@ -91,9 +96,10 @@ impl Acceleration for Aitken {
                 if den > 0.0 {
                     let w = -self.omega * dot(prev, &dr) / den;
                     if w.is_finite() {
-                        let mag = w
-                            .abs()
-                            .clamp(self.config.min_abs_relaxation, self.config.max_abs_relaxation);
+                        let mag = w.abs().clamp(
+                            self.config.min_abs_relaxation,
+                            self.config.max_abs_relaxation,
+                        );
                         self.omega = if w < 0.0 { -mag } else { mag };
                     }
                 }

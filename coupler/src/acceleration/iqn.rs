@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 use tracing::debug;
 
 use super::{
-    decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind, WindowContext,
+    decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind,
+    WindowContext,
 };
 use crate::error::CouplingError;
 use crate::layout::BlockLayout;
@@ -122,7 +123,9 @@ impl Columns {
     /// `Σ_k coeffs_k · V[ids_k]` (unscaled) added to `out`, for coefficients in QR order.
     fn add_v_combination(&self, coeffs: &[f64], out: &mut [f64]) {
         for (c, &id) in coeffs.iter().zip(self.qr.ids()) {
-            let p = self.position(id).expect("QR column ids are a subset of the stored ids");
+            let p = self
+                .position(id)
+                .expect("QR column ids are a subset of the stored ids");
             axpy(*c, &self.v[p], out);
         }
     }
@@ -130,7 +133,9 @@ impl Columns {
     /// `Σ_k coeffs_k · W[ids_k]` added to `out`, for coefficients in QR order.
     fn add_w_combination(&self, coeffs: &[f64], out: &mut [f64]) {
         for (c, &id) in coeffs.iter().zip(self.qr.ids()) {
-            let p = self.position(id).expect("QR column ids are a subset of the stored ids");
+            let p = self
+                .position(id)
+                .expect("QR column ids are a subset of the stored ids");
             axpy(*c, &self.w[p], out);
         }
     }
@@ -268,7 +273,10 @@ impl Acceleration for IqnIls {
         self.previous = None;
     }
     fn accelerate(&mut self, x: &[f64], x_tilde: &[f64], x_next: &mut [f64]) -> AccelerationInfo {
-        let layout = self.layout.as_ref().expect("IqnIls::initialize must be called first");
+        let layout = self
+            .layout
+            .as_ref()
+            .expect("IqnIls::initialize must be called first");
         let first = self.previous.is_none();
         let (r, filtered) = update_columns(
             layout,
@@ -320,7 +328,8 @@ impl Acceleration for IqnIls {
         let reused = self.config.time_windows_reused as u64;
         let current = self.window;
         // Keep the columns of the `reused` most recent windows, this one included.
-        self.columns.remove_windows(|w| reused > 0 && w + reused > current);
+        self.columns
+            .remove_windows(|w| reused > 0 && w + reused > current);
         self.preconditioner.window_completed();
         self.window += 1;
     }
@@ -433,7 +442,10 @@ impl Acceleration for IqnImvj {
         self.previous = None;
     }
     fn accelerate(&mut self, x: &[f64], x_tilde: &[f64], x_next: &mut [f64]) -> AccelerationInfo {
-        let layout = self.layout.clone().expect("IqnImvj::initialize must be called first");
+        let layout = self
+            .layout
+            .clone()
+            .expect("IqnImvj::initialize must be called first");
         let (r, filtered) = update_columns(
             &layout,
             &mut self.preconditioner,

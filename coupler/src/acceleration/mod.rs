@@ -74,7 +74,10 @@ pub(crate) fn encode_state<T: Serialize>(state: &T) -> Vec<u8> {
         .expect("in-memory serialisation of acceleration state cannot fail")
 }
 
-pub(crate) fn decode_state<T: for<'de> Deserialize<'de>>(bytes: &[u8], what: &str) -> Result<T, CouplingError> {
+pub(crate) fn decode_state<T: for<'de> Deserialize<'de>>(
+    bytes: &[u8],
+    what: &str,
+) -> Result<T, CouplingError> {
     bincode::serde::decode_from_slice(bytes, bincode::config::standard())
         .map(|(v, _)| v)
         .map_err(|e| {

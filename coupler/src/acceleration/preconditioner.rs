@@ -81,13 +81,21 @@ impl Preconditioner {
     }
 
     fn frozen(&self) -> bool {
-        self.freeze_after_windows.is_some_and(|n| self.windows_completed >= n) && self.initialized
+        self.freeze_after_windows
+            .is_some_and(|n| self.windows_completed >= n)
+            && self.initialized
     }
 
     /// Called with every residual `r = H(x) − x` and value `H(x)`; `first_in_window` marks the
     /// first iteration of a window. Returns true when the weights changed (the caller must then
     /// rebuild anything factorised in scaled space).
-    pub fn observe(&mut self, layout: &BlockLayout, x_tilde: &[f64], r: &[f64], first_in_window: bool) -> bool {
+    pub fn observe(
+        &mut self,
+        layout: &BlockLayout,
+        x_tilde: &[f64],
+        r: &[f64],
+        first_in_window: bool,
+    ) -> bool {
         let rn = layout.block_norms(r);
         let total = norm(r);
         let mut changed = false;
@@ -99,7 +107,9 @@ impl Preconditioner {
                     if self.residual_sums.iter().any(|&s| s > 0.0) {
                         Some(inverse_guarded(&self.residual_sums))
                     } else if total > 0.0 {
-                        Some(inverse_guarded(&rn.iter().map(|v| v / total).collect::<Vec<_>>()))
+                        Some(inverse_guarded(
+                            &rn.iter().map(|v| v / total).collect::<Vec<_>>(),
+                        ))
                     } else {
                         None
                     }

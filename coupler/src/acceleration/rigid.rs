@@ -20,7 +20,8 @@ use std::collections::VecDeque;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind, WindowContext,
+    decode_state, encode_state, Acceleration, AccelerationInfo, Preconditioner, PreconditionerKind,
+    WindowContext,
 };
 use crate::error::CouplingError;
 use crate::layout::BlockLayout;
@@ -190,7 +191,11 @@ impl Acceleration for RigidModeCorrection {
                 self.omega = self.omega.signum() * mag;
             }
             Some(prev) => {
-                let dr: Vec<f64> = fine_r.iter().zip(&prev.fine_r).map(|(a, b)| a - b).collect();
+                let dr: Vec<f64> = fine_r
+                    .iter()
+                    .zip(&prev.fine_r)
+                    .map(|(a, b)| a - b)
+                    .collect();
                 let den = dot(&dr, &dr);
                 if den > 0.0 {
                     let w = -self.omega * dot(&prev.fine_r, &dr) / den;
@@ -199,10 +204,20 @@ impl Acceleration for RigidModeCorrection {
                         self.omega = if w < 0.0 { -mag } else { mag };
                     }
                 }
-                self.pairs_dx
-                    .push_back(coarse_x.iter().zip(&prev.coarse_x).map(|(a, b)| a - b).collect());
-                self.pairs_dr
-                    .push_back(coarse_r.iter().zip(&prev.coarse_r).map(|(a, b)| a - b).collect());
+                self.pairs_dx.push_back(
+                    coarse_x
+                        .iter()
+                        .zip(&prev.coarse_x)
+                        .map(|(a, b)| a - b)
+                        .collect(),
+                );
+                self.pairs_dr.push_back(
+                    coarse_r
+                        .iter()
+                        .zip(&prev.coarse_r)
+                        .map(|(a, b)| a - b)
+                        .collect(),
+                );
                 while self.pairs_dx.len() > self.config.max_coarse_pairs {
                     self.pairs_dx.pop_front();
                     self.pairs_dr.pop_front();
@@ -216,7 +231,9 @@ impl Acceleration for RigidModeCorrection {
         let mut qr = FilteredQr::new();
         let mut kept = Vec::new();
         for p in (0..self.pairs_dr.len()).rev() {
-            if qr.append(p as u64, &self.pairs_dr[p], self.config.filter_limit) == AppendOutcome::Appended {
+            if qr.append(p as u64, &self.pairs_dr[p], self.config.filter_limit)
+                == AppendOutcome::Appended
+            {
                 kept.push(p);
             }
         }

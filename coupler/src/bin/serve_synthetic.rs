@@ -37,7 +37,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(nodes)));
+    let model = Arc::new(FreeFloatingModel::new(FreeFloatingParams::seed_capsule(
+        nodes,
+    )));
     let result = match role.as_str() {
         "fluid" => connect_and_serve_fluid(addr, &mut SyntheticFluid::new(model)),
         "solid" => connect_and_serve_solid(addr, &mut SyntheticSolid::new(model)),
