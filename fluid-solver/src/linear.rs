@@ -23,36 +23,23 @@ use faer::sparse::SymbolicSparseColMat;
 use faer::{Conj, MatMut, Side};
 
 use fem_kernel::linsolve::{LinearSolveError, LinearSolver, Parallelism, SolveTimings};
-use fem_kernel::mesh::TriMesh;
 use fem_kernel::sparse::CscMatrix;
 
 use crate::stokes::TaylorHoodDofs;
 
-/// Dof permutation `fwd` (new position → old dof) from AMD on the node graph.
+/// Dof permutation `fwd` (new position → old dof) from AMD on the node graph
+/// (`adjacency[k]`: sorted nodes sharing an element with node k, k included).
 pub fn node_graph_amd_ordering(
-    mesh: &TriMesh,
+    adjacency: &[Vec<usize>],
     dofs: &TaylorHoodDofs,
 ) -> Result<Vec<usize>, LinearSolveError> {
-    let nn = mesh.n_nodes();
-    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); nn];
-    for el in &mesh.elements {
-        for &i in el {
-            for &j in el {
-                if i != j {
-                    cols[j].push(i);
-                }
-            }
-        }
-    }
+    let nn = adjacency.len();
     let mut cp = Vec::with_capacity(nn + 1);
     cp.push(0usize);
     let mut ri = Vec::new();
-    for c in cols.iter_mut() {
-        c.sort_unstable();
-        c.dedup();
-        ri.extend_from_slice(c);
+    for (j, c) in adjacency.iter().enumerate() {
+        ri.extend(c.iter().copied().filter(|&i| i != j));
         cp.push(ri.len());
-        *c = Vec::new();
     }
     let nnz = ri.len();
     let g = SymbolicSparseColMat::new_checked(nn, nn, cp, None, ri);
@@ -101,12 +88,12 @@ pub struct NodeOrderedLdlt {
 impl NodeOrderedLdlt {
     /// For the Taylor–Hood system of `mesh`; the ordering is computed here (once per topology).
     pub fn new(
-        mesh: &TriMesh,
+        adjacency: &[Vec<usize>],
         dofs: &TaylorHoodDofs,
         par: Parallelism,
     ) -> Result<Self, LinearSolveError> {
         let t = Instant::now();
-        let fwd = node_graph_amd_ordering(mesh, dofs)?;
+        let fwd = node_graph_amd_ordering(adjacency, dofs)?;
         let mut inv = vec![0usize; fwd.len()];
         for (i, &f) in fwd.iter().enumerate() {
             inv[f] = i;

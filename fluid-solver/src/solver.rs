@@ -23,7 +23,7 @@ use fem_kernel::element::P2Element;
 use fem_kernel::linsolve::{LinearSolver, SparseSolver};
 use fem_kernel::mesh::{PartId, TriMesh};
 use fem_kernel::quadrature::LineQuadrature;
-use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
+use fem_kernel::sparse::{CscMatrix, ScatterMap};
 use tracing::{debug, info};
 
 use crate::error::{lin, FluidError};
@@ -149,10 +149,8 @@ impl FluidSolver {
         let dofs = TaylorHoodDofs::new(&mesh);
         let cliques: Vec<[usize; 15]> =
             mesh.elements.iter().map(|e| dofs.element_dofs(e)).collect();
-        let pattern = Arc::new(SparsityPattern::from_cliques(
-            dofs.n_dofs(),
-            cliques.iter().map(|c| c.as_slice()),
-        ));
+        let adjacency = crate::stokes::node_adjacency(&mesh);
+        let pattern = Arc::new(crate::stokes::taylor_hood_pattern(&mesh, &dofs, &adjacency));
         let scatter = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
         let a = CscMatrix::zeros(pattern.clone());
         let n_nodes = mesh.n_nodes();
@@ -170,7 +168,7 @@ impl FluidSolver {
             a_full: a.clone(),
             a_bc: a,
             rhs_full: vec![0.0; dofs.n_dofs()],
-            stokes_solver: NodeOrderedLdlt::new(&mesh, &dofs, par)
+            stokes_solver: NodeOrderedLdlt::new(&adjacency, &dofs, par)
                 .map_err(lin("Stokes ordering"))?,
             ns_solver: effects.convection.then(|| SparseSolver::lu(par)),
             matrix_key: None,

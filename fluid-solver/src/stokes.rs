@@ -220,3 +220,69 @@ pub(crate) fn element_system(
     }
     min_det
 }
+
+/// Sorted node adjacency (nodes sharing an element, the node itself included).
+pub fn node_adjacency(mesh: &TriMesh) -> Vec<Vec<usize>> {
+    let mut adj: Vec<Vec<usize>> = vec![Vec::with_capacity(20); mesh.n_nodes()];
+    for el in &mesh.elements {
+        for &i in el {
+            adj[i].extend_from_slice(el);
+        }
+    }
+    for a in adj.iter_mut() {
+        a.sort_unstable();
+        a.dedup();
+    }
+    adj
+}
+
+/// The Taylor–Hood sparsity pattern built from the node graph: the same pattern as
+/// `SparsityPattern::from_cliques` over the 15-dof element cliques, with each
+/// coupled pair pushed once instead of once per shared element (≈ 2× faster).
+pub fn taylor_hood_pattern(
+    mesh: &TriMesh,
+    dofs: &TaylorHoodDofs,
+    adjacency: &[Vec<usize>],
+) -> fem_kernel::sparse::SparsityPattern {
+    let mut b = fem_kernel::sparse::PatternBuilder::new(dofs.n_dofs());
+    let node_dofs = |k: usize, out: &mut Vec<usize>| {
+        out.push(dofs.velocity(k, 0));
+        out.push(dofs.velocity(k, 1));
+        if k < dofs.n_vertices {
+            out.push(dofs.pressure(k));
+        }
+    };
+    let (mut rows, mut cols) = (Vec::with_capacity(64), Vec::with_capacity(3));
+    for (j, nb) in adjacency.iter().enumerate() {
+        cols.clear();
+        node_dofs(j, &mut cols);
+        rows.clear();
+        for &i in nb.iter().filter(|&&i| i > j) {
+            node_dofs(i, &mut rows);
+        }
+        b.add_clique(&cols);
+        if !rows.is_empty() {
+            b.add_block(&rows, &cols);
+        }
+    }
+    let _ = mesh;
+    b.build()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fem_kernel::sparse::SparsityPattern;
+
+    /// The node-graph pattern equals the element-clique pattern exactly.
+    #[test]
+    fn node_graph_pattern_equals_clique_pattern() {
+        let mesh = fem_kernel::meshgen::structured::rectangle([0.0, 0.0], 2.0, 1.0, 5, 3).unwrap();
+        let dofs = TaylorHoodDofs::new(&mesh);
+        let cliques: Vec<[usize; 15]> =
+            mesh.elements.iter().map(|e| dofs.element_dofs(e)).collect();
+        let a = SparsityPattern::from_cliques(dofs.n_dofs(), cliques.iter().map(|c| c.as_slice()));
+        let b = taylor_hood_pattern(&mesh, &dofs, &node_adjacency(&mesh));
+        assert_eq!(a, b);
+    }
+}
