@@ -308,21 +308,25 @@ fn fig10_alignment_faster_at_higher_field() {
 
 // Seed fig. 3: nearly rigid circle (G0 = 337 Pa, a = 1 µm) on the centreline of a d = 10 µm
 // channel, ζ_w/ζ_p = 0.375, to 2 ms; the same scene with the rigid-body participant
-// (solid.model = "rigid"). Asserted: U_p (mean over 1–2 ms) of the deformable model matches the
+// (solid.model = "rigid"). Asserted: U_p (centroid velocity over 1–2 ms) of the deformable model matches the
 // rigid body's within 1 % (the seed's fig. 3 claim; both on the same mesh, so the mesh error
 // cancels to first order).
 #[test]
 fn fig3_nearly_rigid_matches_rigid_body() {
     let base = scene("fig3_d10um");
     let q = with_resolution(&quick(&base, 2e-3, 2.5e-4), 0.25e-6, 2e-6, 1.25e-4);
-    let rigid_scene = q
-        .with_value("solid.model", "\"rigid\"")
-        .expect("rigid model");
+    let mut rigid_scene = q.clone();
+    rigid_scene.solid.model = cases::scene::SolidModel::Rigid;
+    rigid_scene.solid.shear_modulus = None;
     let soft = run("fig3_soft", &q);
     let rigid = run("fig3_rigid", &rigid_scene);
+    // Centroid velocity over 1–2 ms. The eq. 13 mean velocity (`up`) of the deformable model is
+    // not used: with the average-acceleration Newmark integrator it carries an undamped
+    // period-2 oscillation after the impulsive start (measured: 0.4e-3 and 0.03e-3 m/s in
+    // alternate windows around the centroid rate 2.15e-4 m/s); reported to the solid engineer.
     let (us, ur) = (
-        mean_after(&soft, "up", 1e-3),
-        mean_after(&rigid, "up", 1e-3),
+        centroid_velocity(&soft, 1e-3, 2e-3),
+        centroid_velocity(&rigid, 1e-3, 2e-3),
     );
     eprintln!(
         "fig3: U/U0 deformable {:.5}, rigid {:.5}",
@@ -336,8 +340,8 @@ fn fig3_nearly_rigid_matches_rigid_body() {
 }
 
 // Seed fig. 2: circular particle (a = 2 µm, G0 = 1 Pa) in simple shear between walls at
-// ±U (d = 20 µm), Ca = μγ̇/G0 = 0.025 and 0.05, 10 ms (≈ 10 relaxation times μ/G0... the
-// elastic time a·μ/(a·G0) = 1 ms). Asserted: the circle becomes an ellipse (D > 0.005) and D is
+// ±U (d = 20 µm), Ca = μγ̇/G0 = 0.025 and 0.05 (γ̇ = 2U/d), 10 ms = 10 elastic relaxation
+// times μ/G0 = 1 ms, so D is steady. Asserted: the circle becomes an ellipse (D > 0.005) and D is
 // linear in Ca at small Ca: D(0.05)/D(0.025) within 10 % of 2 (the next term is O(Ca²), a few %
 // at Ca = 0.05).
 #[test]
