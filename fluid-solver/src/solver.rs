@@ -23,7 +23,7 @@ use fem_kernel::element::P2Element;
 use fem_kernel::linsolve::{LinearSolver, SparseSolver};
 use fem_kernel::mesh::{PartId, TriMesh};
 use fem_kernel::quadrature::LineQuadrature;
-use fem_kernel::sparse::{CscMatrix, ScatterMap};
+use fem_kernel::sparse::CscMatrix;
 use tracing::{debug, info};
 
 use crate::error::{lin, FluidError};
@@ -76,7 +76,8 @@ pub struct FluidSolver {
     part_kind: Vec<FluidBoundaryKind>,
     fixed: Vec<bool>,
     pinned_pressure: Option<usize>,
-    scatter: ScatterMap,
+    /// Per element, the 225 CSC positions of its local matrix.
+    scatter: Vec<u32>,
     a_full: CscMatrix,
     a_bc: CscMatrix,
     rhs_full: Vec<f64>,
@@ -147,11 +148,9 @@ impl FluidSolver {
             });
         }
         let dofs = TaylorHoodDofs::new(&mesh);
-        let cliques: Vec<[usize; 15]> =
-            mesh.elements.iter().map(|e| dofs.element_dofs(e)).collect();
         let adjacency = crate::stokes::node_adjacency(&mesh);
         let pattern = Arc::new(crate::stokes::taylor_hood_pattern(&mesh, &dofs, &adjacency));
-        let scatter = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
+        let scatter = crate::stokes::element_positions(&mesh, &dofs, &pattern);
         let a = CscMatrix::zeros(pattern.clone());
         let n_nodes = mesh.n_nodes();
         let par = options.parallelism;
@@ -826,7 +825,10 @@ impl FluidSolver {
                 });
             }
             if matrix {
-                self.a_full.add_local(&self.scatter, e, &k);
+                let pos = &self.scatter[225 * e..225 * (e + 1)];
+                for (&p, &v) in pos.iter().zip(k.iter()) {
+                    self.a_full.values[p as usize] += v;
+                }
             }
             let ed = self.dofs.element_dofs(&el);
             for (i, &dof) in ed.iter().enumerate() {

@@ -284,5 +284,62 @@ mod tests {
         let a = SparsityPattern::from_cliques(dofs.n_dofs(), cliques.iter().map(|c| c.as_slice()));
         let b = taylor_hood_pattern(&mesh, &dofs, &node_adjacency(&mesh));
         assert_eq!(a, b);
+        // element positions agree with the kernel's scatter map
+        let sc = a.scatter_map(cliques.iter().map(|c| c.as_slice()));
+        let pos = element_positions(&mesh, &dofs, &b);
+        for e in 0..mesh.n_elements() {
+            assert_eq!(sc.positions(e), &pos[225 * e..225 * (e + 1)]);
+        }
     }
+}
+
+/// Storage positions of every element's 15×15 local matrix (row-major) in the CSC
+/// values of `pattern`, built column by column with a marker array (one pass over
+/// the pattern plus direct lookups; no binary search).
+pub fn element_positions(
+    mesh: &TriMesh,
+    dofs: &TaylorHoodDofs,
+    pattern: &fem_kernel::sparse::SparsityPattern,
+) -> Vec<u32> {
+    let n = pattern.n();
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    // node → elements incidence
+    let mut inc: Vec<Vec<(u32, u8)>> = vec![Vec::new(); mesh.n_nodes()];
+    for (e, el) in mesh.elements.iter().enumerate() {
+        for (a, &k) in el.iter().enumerate() {
+            inc[k].push((e as u32, a as u8));
+        }
+    }
+    let el_dofs: Vec<[usize; 15]> = mesh.elements.iter().map(|e| dofs.element_dofs(e)).collect();
+    let mut pos = vec![u32::MAX; 225 * mesh.n_elements()];
+    let mut marker = vec![u32::MAX; n];
+    for (node, list) in inc.iter().enumerate() {
+        // columns carried by this node, with their local index offset in the element
+        let mut local_cols: [(usize, usize); 3] = [(0, 0); 3];
+        let mut nc = 0;
+        for c in 0..2 {
+            local_cols[nc] = (dofs.velocity(node, c), c);
+            nc += 1;
+        }
+        if node < dofs.n_vertices {
+            local_cols[nc] = (dofs.pressure(node), 2);
+            nc += 1;
+        }
+        for &(col, kind) in &local_cols[..nc] {
+            for k in cp[col]..cp[col + 1] {
+                marker[ri[k]] = k as u32;
+            }
+            for &(e, a) in list {
+                let a = a as usize;
+                let lj = if kind < 2 { 2 * a + kind } else { 12 + a };
+                let d = &el_dofs[e as usize];
+                let base = 225 * e as usize;
+                for (li, &row) in d.iter().enumerate() {
+                    pos[base + li * 15 + lj] = marker[row];
+                }
+            }
+        }
+    }
+    debug_assert!(pos.iter().all(|&p| p != u32::MAX));
+    pos
 }
