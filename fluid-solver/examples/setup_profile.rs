@@ -25,6 +25,15 @@ fn main() {
     let _sc = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
     println!("scatter {:.3}", t.elapsed().as_secs_f64());
     let t = Instant::now();
+    let adj = fluid_solver::stokes::node_adjacency(&mesh);
+    println!("node adjacency {:.3}", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let p2 = fluid_solver::stokes::taylor_hood_pattern(&mesh, &dofs, &adj);
+    println!("node-graph pattern {:.3}", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let _pos = fluid_solver::stokes::element_positions(&mesh, &dofs, &p2);
+    println!("element positions {:.3}", t.elapsed().as_secs_f64());
+    let t = Instant::now();
     mesh.validate().unwrap();
     println!("validate {:.3}", t.elapsed().as_secs_f64());
     let t = Instant::now();

@@ -4,6 +4,14 @@
 //! a moved mesh that reuses the symbolic analysis, against DOLFINx + MUMPS on the
 //! same machine (assemble + factor + solve: 0.23 / 0.87 / 3.92 s at ~21k / 84k /
 //! 306k unknowns). Called by `benches/stokes.rs` and usable from `ekfsi bench`.
+//!
+//! Measured 14 Dec 2026 with one other job on the 2 cores (medians of 5), total =
+//! set-up + assemble + factor + solve: 21.7k 0.090 s (2.6×), 84.7k 0.458 s (1.9×),
+//! 306k 2.22 s (1.8×); refactorisation 0.028 / 0.161 / 0.87 s. On a quieter
+//! machine (load ≈ 1.6, set-up not counted) assemble + factor + solve was
+//! 0.076 / 0.380 / 1.55 s. The ≥ 3× goal is not met at 84k and 306k: the
+//! numeric LDLᵀ (faer supernodal, AMD fill ≈ 40M entries at 306k) dominates;
+//! the set-up is bounded by `PatternBuilder` (0.35 s at 306k).
 
 use fem_kernel::meshgen::channel::{
     mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
