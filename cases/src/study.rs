@@ -273,7 +273,7 @@ pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result
 pub enum Refine {
     /// Particle and far-field spacing, ratio 2 per level (finest = the scene's).
     Mesh,
-    /// Time step, ratio 2 per level (finest = the scene's).
+    /// Time step, ratio 2 per level (coarsest = the scene's).
     Dt,
     /// Coupling relative tolerance, ratio 10 per level (finest = the scene's).
     Tol,
@@ -306,12 +306,15 @@ impl Refine {
 /// One level of a study.
 #[derive(Clone, Debug)]
 pub struct StudyLevel {
-    /// Refinement factor relative to the finest level (ratio^(levels−1−k)).
+    /// Refinement factor: the refined parameter relative to the finest level's.
     pub factor: f64,
     /// The refined parameter's value (m for mesh = particle spacing, s for dt, – for tol).
     pub value: f64,
+    /// Mean centroid velocity over the run, m/s.
     pub up: f64,
+    /// Long-axis angle at the end, degrees.
     pub theta_deg: f64,
+    /// Bend at the end (see `shape::bend`), dimensionless.
     pub bend: f64,
     pub wall_seconds: f64,
     pub windows: usize,
@@ -356,7 +359,9 @@ pub fn run_study(
                 h
             }
             Refine::Dt => {
-                s.time.step = (scene.time.step * factor).min(end);
+                // Coarsest = the scene's step (coarser steps fail the coupling at this scene's
+                // gains, DESIGN.md §7), finer by the ratio per level.
+                s.time.step = (scene.time.step / r.powi(k as i32)).min(end);
                 s.time.min_step = Some(s.time.step / 16.0);
                 s.time.step
             }
@@ -366,12 +371,29 @@ pub fn run_study(
             }
         };
         let dir: PathBuf = out.join(format!("level{k}"));
-        let run = run_watched(&s, &dir, &[])
-            .map_err(|e| format!("level {k} ({} = {value:e}): {e}", refine.name()))?;
+        let run = match run_watched(&s, &dir, &[]) {
+            Ok(r) => r,
+            Err(e) => {
+                println!(
+                    "level {k}: {} = {value:.4e} failed, left out: {e}",
+                    refine.name()
+                );
+                continue;
+            }
+        };
+        // U_p: the mean centroid velocity over the run, (xc(end) − xc(0)) / end. The
+        // instantaneous eq. 13 mean velocity at one time carries the Newmark (average
+        // acceleration) period-2 oscillation and is not a converging quantity.
+        let xs = run.col("xc");
+        let ts = run.col("t");
+        let up_mean = match (xs.first(), xs.last(), ts.first(), ts.last()) {
+            (Some(x0), Some(x1), Some(t0), Some(t1)) if t1 > t0 => (x1 - x0) / (t1 - t0),
+            _ => f64::NAN,
+        };
         let lv = StudyLevel {
             factor,
             value,
-            up: run.last("up"),
+            up: up_mean,
             theta_deg: run.last("theta_deg"),
             bend: run.last("bend"),
             wall_seconds: run.summary.wall_seconds,
@@ -379,7 +401,7 @@ pub fn run_study(
             mean_iterations: run.summary.mean_iterations,
         };
         println!(
-            "level {k}: {} = {:.4e}  up = {:.6e} m/s  theta = {:.6} deg  bend = {:.6}  wall {:.1} s  {} windows  {:.2} iters/window",
+            "level {k}: {} = {:.4e}  mean U_p = {:.6e} m/s  theta = {:.6} deg  bend = {:.6}  wall {:.1} s  {} windows  {:.2} iters/window",
             refine.name(), lv.value, lv.up, lv.theta_deg, lv.bend, lv.wall_seconds, lv.windows, lv.mean_iterations
         );
         rows.push(lv);
@@ -487,6 +509,10 @@ pub fn study(scene: &Scene, refine: &str, levels: usize, end: Option<f64>, out: 
             return crate::cli::EXIT_FAILED;
         }
     };
+    if rows.len() < 2 {
+        eprintln!("error: fewer than two levels finished; nothing to compare");
+        return crate::cli::EXIT_FAILED;
+    }
     let (table, orders) = study_table(refine, &rows);
     let csv = out.join(format!("study_{}.csv", refine.name()));
     if let Err(e) = table.write(&csv) {
