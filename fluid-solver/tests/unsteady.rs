@@ -121,3 +121,77 @@ fn orders(moving: bool, convection: bool) {
         }
     }
 }
+
+/// `replace_mesh` with the current topology and its own velocity history must
+/// continue the BDF2 integration exactly as if nothing happened (the remesh path
+/// of the mesh mover with an identity transfer).
+#[test]
+fn replace_mesh_with_transferred_history_continues_bdf2() {
+    let mesh = common::rename_parts(
+        rectangle([0.0, 0.0], 0.5, 1.0, 3, 8).unwrap(),
+        [
+            ("left", "inlet"),
+            ("right", "outlet"),
+            ("bottom", "wall_bottom"),
+            ("top", "wall_top"),
+        ],
+    );
+    let params = FluidParams {
+        density: 1.0,
+        viscosity: 1.0,
+        permittivity: 0.0,
+        zeta_particle: 0.0,
+        zeta_wall: 0.0,
+        length_scale: 1.0,
+        velocity_scale: 1.0,
+    };
+    let mut bc = FlowBoundaryConditions::seed_channel();
+    bc.parts.retain(|(n, _)| n != "interface");
+    let effects = FluidEffects {
+        fluid_inertia: true,
+        ..Default::default()
+    };
+    let make = || {
+        FluidSolver::new(
+            mesh.clone(),
+            vec![],
+            params.clone(),
+            effects,
+            bc.clone(),
+            None,
+            Default::default(),
+        )
+        .unwrap()
+    };
+    let u0: Vec<[f64; 2]> = mesh
+        .nodes
+        .iter()
+        .map(|x| [(PI * x[1]).sin(), 0.0])
+        .collect();
+    let dt = 0.01;
+    let mut a = make();
+    let mut b = make();
+    a.set_initial_velocity(&u0).unwrap();
+    b.set_initial_velocity(&u0).unwrap();
+    let mut prev = u0.clone();
+    for n in 0..6 {
+        a.solve_flow(dt, &[]).unwrap();
+        a.accept_step();
+        if n == 3 {
+            let cur = b.velocity();
+            b.replace_mesh(mesh.clone(), vec![], &cur, Some((&prev, dt)))
+                .unwrap();
+        }
+        prev = b.velocity();
+        b.solve_flow(dt, &[]).unwrap();
+        b.accept_step();
+    }
+    let diff = a
+        .velocity()
+        .iter()
+        .zip(b.velocity())
+        .map(|(x, y)| (x[0] - y[0]).abs().max((x[1] - y[1]).abs()))
+        .fold(0.0, f64::max);
+    println!("max difference after replace_mesh: {diff:.2e}");
+    assert!(diff < 1e-12);
+}
