@@ -37,13 +37,6 @@ fn main() {
     mesh.validate().unwrap();
     println!("validate {:.3}", t.elapsed().as_secs_f64());
     let t = Instant::now();
-    let _o = fluid_solver::linear::node_graph_amd_ordering(
-        &fluid_solver::stokes::node_adjacency(&mesh),
-        &dofs,
-    )
-    .unwrap();
-    println!("ordering {:.3}", t.elapsed().as_secs_f64());
-    let t = Instant::now();
     let (m2, i2) = fluid_solver::bench::seed_mesh(res).unwrap();
     println!("(mesh generation {:.3})", t.elapsed().as_secs_f64());
     let t = Instant::now();

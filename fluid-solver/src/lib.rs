@@ -8,7 +8,7 @@
 //! | interface traction σ_f·n + σ_E·n (eq. 12) as nodal forces | [`forces`] |
 //! | Navier–Stokes convection (u − u_mesh)·∇u (effect) | [`stokes`], Newton in [`solver`] |
 //! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`locate`] |
-//! | signed LDLᵀ with a node-graph AMD ordering (Stokes) | [`linear`] |
+//! | Taylor–Hood dof layout, pattern, and the Stokes solver (kernel signed LDLᵀ, node-grouped AMD) | [`stokes`] |
 //! | Stokes timing table vs DOLFINx + MUMPS | [`mod@bench`] (`benches/stokes.rs`) |
 //!
 //! Conventions: velocity dofs `2·node + c`, pressure dofs `2·n_nodes + vertex`
@@ -23,7 +23,6 @@ pub mod bench;
 pub mod benchmark;
 pub mod error;
 pub mod forces;
-pub mod linear;
 pub mod locate;
 pub mod params;
 pub mod potential;

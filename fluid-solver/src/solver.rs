@@ -28,7 +28,6 @@ use tracing::{debug, info};
 
 use crate::error::{lin, FluidError};
 use crate::forces::{maxwell_nodal_forces, InterfaceForces};
-use crate::linear::NodeOrderedLdlt;
 use crate::locate::PointLocator;
 use crate::params::{
     ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
@@ -81,7 +80,7 @@ pub struct FluidSolver {
     a_full: CscMatrix,
     a_bc: CscMatrix,
     rhs_full: Vec<f64>,
-    stokes_solver: NodeOrderedLdlt,
+    stokes_solver: SparseSolver,
     ns_solver: Option<SparseSolver>,
     matrix_key: Option<(u64, u64)>,
     geometry_version: u64,
@@ -167,8 +166,7 @@ impl FluidSolver {
             a_full: a.clone(),
             a_bc: a,
             rhs_full: vec![0.0; dofs.n_dofs()],
-            stokes_solver: NodeOrderedLdlt::new(&adjacency, &dofs, par)
-                .map_err(lin("Stokes ordering"))?,
+            stokes_solver: crate::stokes::taylor_hood_solver(&dofs, par),
             ns_solver: effects.convection.then(|| SparseSolver::lu(par)),
             matrix_key: None,
             geometry_version: 0,

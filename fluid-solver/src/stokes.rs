@@ -67,6 +67,19 @@ impl TaylorHoodDofs {
         d
     }
     /// Signs for the signed LDLᵀ: +1 velocity, −1 pressure.
+    /// One group per mesh node (its u_x, u_y and, at a vertex, p): the grouping under
+    /// which the fill-reducing ordering keeps a node's dofs together.
+    pub fn node_groups(&self) -> Vec<usize> {
+        let mut g = Vec::with_capacity(self.n_dofs());
+        for k in 0..self.n_nodes {
+            g.push(k);
+            g.push(k);
+        }
+        g.extend(0..self.n_vertices);
+        g
+    }
+
+    /// Signs for the signed LDLᵀ: +1 velocity, −1 pressure.
     pub fn ldlt_signs(&self) -> Vec<i8> {
         let mut s = vec![1i8; self.n_dofs()];
         for v in s[2 * self.n_nodes..].iter_mut() {
@@ -342,4 +355,18 @@ pub fn element_positions(
     }
     debug_assert!(pos.iter().all(|&p| p != u32::MAX));
     pos
+}
+
+/// The Stokes saddle-point solver: the kernel's signed LDLᵀ (+1 velocity, −1 pressure)
+/// over an AMD ordering of the node graph, a node's dofs eliminated together
+/// (same fill as dof-graph AMD, faster analysis and wider supernodes).
+pub fn taylor_hood_solver(
+    dofs: &TaylorHoodDofs,
+    par: fem_kernel::linsolve::Parallelism,
+) -> fem_kernel::linsolve::SparseSolver {
+    fem_kernel::linsolve::SparseSolver::signed_ldlt(dofs.ldlt_signs(), par).with_ordering(
+        fem_kernel::linsolve::FillOrdering::GroupedAmd {
+            group_of_dof: dofs.node_groups(),
+        },
+    )
 }
