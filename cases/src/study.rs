@@ -523,7 +523,7 @@ pub fn study(scene: &Scene, refine: &str, levels: usize, end: Option<f64>, out: 
         "\n{:>5} {:>11} {:>13} {:>11} {:>9} {:>10} {:>10} {:>10} {:>8} {:>6}",
         "level",
         "value",
-        "up (m/s)",
+        "U_p (m/s)",
         "theta",
         "bend",
         "err up",
