@@ -852,6 +852,19 @@ impl Coupler {
         Ok(())
     }
 
+    /// Replaces the acceleration (initialised for this coupler's layout; its history starts
+    /// empty), e.g. to compare accelerations on one set-up.
+    pub fn replace_acceleration(&mut self, mut acceleration: Box<dyn Acceleration>) {
+        acceleration.initialize(&self.layout);
+        self.acceleration = acceleration;
+    }
+
+    /// Switches the repeatability probe (see [`CouplingConfig::repeatability_probe`]) on or
+    /// off for the following windows.
+    pub fn set_repeatability_probe(&mut self, on: bool) {
+        self.config.repeatability_probe = on;
+    }
+
     /// The configuration.
     pub fn config(&self) -> &CouplingConfig {
         &self.config

@@ -56,6 +56,11 @@ pub struct StepStats {
     pub assembly_seconds: f64,
     pub factor_seconds: f64,
     pub solve_seconds: f64,
+    /// Newton iterations whose tangent was solved by the LU fallback because the
+    /// sign-regularised LDLᵀ failed or was inaccurate.
+    pub lu_fallbacks: usize,
+    /// Chord (modified-Newton) steps taken with the factors of an earlier tangent.
+    pub chord_steps: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -72,6 +77,18 @@ struct State {
     /// An initial state (construction, `set_state`, after `solve_static`): its load
     /// is taken equal to the first step's load and its acceleration made consistent.
     initial: bool,
+}
+
+/// The Newton tangent whose factors the linear solvers hold: `matrix` is that tangent
+/// (after the Dirichlet elimination) until the next factorisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeldFactors {
+    /// The LU fallback holds them (else the signed LDLᵀ).
+    lu: bool,
+    /// Mass coefficient and α_f of the tangent: chord steps are only taken with the
+    /// factors of the same integrator and step length.
+    c_mass: f64,
+    af: f64,
 }
 
 /// How one assembly pass weights its terms.
@@ -112,7 +129,9 @@ pub struct HyperelasticSolid {
     matrix: CscMatrix,
     linear: SparseSolver,
     lu_fallback: SparseSolver,
-    using_lu: bool,
+    /// Which factorisation of `matrix` the solvers hold (Newton tangents only), for chord
+    /// (modified-Newton) steps in later solves.
+    factors: Option<HeldFactors>,
     fixed: Vec<bool>,
     dead_load: Vec<f64>,
     load_factor: f64,
@@ -287,7 +306,7 @@ impl HyperelasticSolid {
             matrix,
             linear,
             lu_fallback: SparseSolver::lu(Parallelism::Sequential),
-            using_lu: false,
+            factors: None,
             fixed,
             dead_load: vec![0.0; n_u],
             load_factor: 1.0,
@@ -384,6 +403,12 @@ impl HyperelasticSolid {
     /// Statistics (residual history, timings) of the last solve.
     pub fn last_step_stats(&self) -> &StepStats {
         &self.stats
+    }
+
+    /// Sizes of the Newton matrix factorisation (dimension, matrix and factor
+    /// entries, scratch), zeros before the first solve.
+    pub fn factor_footprint(&self) -> fem_kernel::linsolve::FactorFootprint {
+        self.linear.footprint()
     }
 
     /// Number of unknowns (displacement + pressure).
@@ -614,7 +639,15 @@ impl HyperelasticSolid {
             .sqrt()
     }
 
-    fn factor_and_solve(&mut self, rhs: &mut [f64]) -> Result<(), SolidError> {
+    /// Factorises `matrix` (Dirichlet rows eliminated) and solves for `rhs`; `tangent`
+    /// identifies a Newton tangent whose factors later solves may reuse (`None`: the mass
+    /// matrix of the initial acceleration, not reusable).
+    fn factor_and_solve(
+        &mut self,
+        rhs: &mut [f64],
+        tangent: Option<(f64, f64)>,
+    ) -> Result<(), SolidError> {
+        self.factors = None;
         let zeros = vec![0.0; self.n_dof];
         for (v, &f) in rhs.iter_mut().zip(&self.fixed) {
             if f {
@@ -623,35 +656,84 @@ impl HyperelasticSolid {
         }
         self.matrix.apply_dirichlet(&self.fixed, &zeros, rhs);
         let t0 = Instant::now();
-        let mut use_lu = self.using_lu;
-        if !use_lu {
-            if let Err(e) = self.linear.factorize(&self.matrix) {
-                // An indefinite tangent the sign-regularised LDLᵀ cannot pivot
-                // (e.g. SVK under strong compression, or a far Newton iterate of
-                // the saddle system): fall back to LU for this iteration.
-                info!(error = %e, "solid: LDLᵀ failed, factorising this tangent with LU");
-                use_lu = true;
-            }
+        let mut use_lu = false;
+        if let Err(e) = self.linear.factorize(&self.matrix) {
+            // An indefinite tangent the sign-regularised LDLᵀ cannot pivot
+            // (e.g. SVK under strong compression, or a far Newton iterate of
+            // the saddle system): fall back to LU for this iteration.
+            info!(error = %e, "solid: LDLᵀ failed, factorising this tangent with LU");
+            use_lu = true;
+            self.stats.lu_fallbacks += 1;
         }
         if use_lu {
             self.lu_fallback
                 .factorize(&self.matrix)
                 .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
         }
-        let t1 = Instant::now();
+        let mut t1 = Instant::now();
         if use_lu {
-            self.lu_fallback.solve_in_place(&self.matrix, rhs)
+            self.lu_fallback
+                .solve_in_place(&self.matrix, rhs)
+                .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
         } else {
-            self.linear.solve_in_place(&self.matrix, rhs)
+            let b = rhs.to_vec();
+            if let Err(e) = self.linear.solve_in_place(&self.matrix, rhs) {
+                // A tangent that is indefinite on the displacement block (large
+                // compressive pressure) has pivots of the "wrong" sign, which the
+                // sign-regularised LDLᵀ replaces: the refined solve is then
+                // inaccurate (backward error 1e-3 and 5e-3 measured on the free
+                // capsule of fig. 7b at t = 12.4 and 16.2 ms, where the coupled run
+                // then halved dt). LU with partial pivoting solves it.
+                info!(error = %e, "solid: LDLᵀ solve inaccurate, refactorising this tangent with LU");
+                rhs.copy_from_slice(&b);
+                self.lu_fallback
+                    .factorize(&self.matrix)
+                    .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
+                t1 = Instant::now();
+                self.lu_fallback
+                    .solve_in_place(&self.matrix, rhs)
+                    .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
+                self.stats.lu_fallbacks += 1;
+                use_lu = true;
+            }
         }
-        .map_err(|e| SolidError::LinearSolve(e.to_string()))?;
         let t2 = Instant::now();
         self.stats.factor_seconds += (t1 - t0).as_secs_f64();
         self.stats.solve_seconds += (t2 - t1).as_secs_f64();
         if rhs.iter().any(|v| !v.is_finite()) {
             return Err(SolidError::NonFinite("Newton increment".into()));
         }
+        self.factors = tangent.map(|(c_mass, af)| HeldFactors {
+            lu: use_lu,
+            c_mass,
+            af,
+        });
         Ok(())
+    }
+
+    /// A chord (modified-Newton) solve with the held factors of an earlier tangent of
+    /// the same integrator and step (`c_mass`, `af`). `Ok(false)` when there are none or
+    /// the solve is not usable (then `rhs` is unspecified and a fresh tangent is needed).
+    fn chord_solve(&mut self, rhs: &mut [f64], c_mass: f64, af: f64) -> bool {
+        let Some(h) = self.factors else {
+            return false;
+        };
+        if h.c_mass != c_mass || h.af != af {
+            return false;
+        }
+        for (v, &f) in rhs.iter_mut().zip(&self.fixed) {
+            if f {
+                *v = 0.0;
+            }
+        }
+        let t = Instant::now();
+        let ok = if h.lu {
+            self.lu_fallback.solve_in_place(&self.matrix, rhs).is_ok()
+        } else {
+            self.linear.solve_in_place(&self.matrix, rhs).is_ok()
+        };
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        ok && rhs.iter().all(|v| v.is_finite())
     }
 
     /// Consistent initial acceleration `M a₀ = f_ext − f_int(u₀)` (with the
@@ -699,7 +781,7 @@ impl HyperelasticSolid {
             },
             true,
         );
-        self.factor_and_solve(&mut rhs)?;
+        self.factor_and_solve(&mut rhs, None)?;
         let inv_rho = 1.0 / self.density_nd;
         for (a, r) in self.accepted.a.iter_mut().zip(&rhs[..self.n_u]) {
             *a = r * inv_rho;
@@ -750,7 +832,7 @@ impl HyperelasticSolid {
         let ext_norm = ext_alpha.iter().map(|v| v * v).sum::<f64>().sqrt();
         let settings = self.config.newton;
 
-        let eval = |this: &mut Self, u: &[f64], p: &[f64]| -> (Vec<f64>, f64) {
+        let eval = |this: &mut Self, u: &[f64], p: &[f64], want_matrix: bool| -> (Vec<f64>, f64) {
             let t0 = Instant::now();
             let a_alpha: Option<Vec<f64>> = if dynamic {
                 let a1 = accel(u);
@@ -773,7 +855,7 @@ impl HyperelasticSolid {
                     c_mass,
                     mass_only: false,
                 },
-                true,
+                want_matrix,
             );
             for i in 0..this.n_u {
                 r[i] -= ext_alpha[i];
@@ -782,14 +864,14 @@ impl HyperelasticSolid {
             (r, min_j)
         };
 
-        let (mut r, mut min_j) = eval(self, &u, &p);
+        let (mut r, mut min_j) = eval(self, &u, &p, false);
         if min_j <= 0.0 && u != u_n {
             // the predictor (previous iterate or u_n + dt v_n) inverts an element:
             // start from the accepted state instead
             debug!("solid: initial guess inverts an element, restarting from u_n");
             u = u_n.clone();
             p = self.accepted.p.clone();
-            (r, min_j) = eval(self, &u, &p);
+            (r, min_j) = eval(self, &u, &p, false);
         }
         if min_j <= 0.0 {
             return Err(SolidError::Inverted(
@@ -808,7 +890,49 @@ impl HyperelasticSolid {
         );
         let mut converged = rn <= tol;
         let mut it = 0;
+        // Chord (modified-Newton) steps with the factors of the last tangent, from an
+        // earlier solve (previous coupling iterate or window, same dt) or from this one's
+        // last Newton iteration: a step is kept only if it cuts |r| at least 4-fold,
+        // otherwise a fresh tangent is factorised at the same point. Between coupling
+        // iterations the state changes little, so chord steps replace most factorisations.
+        let mut chord_allowed = settings.max_iterations > 0;
+        let mut chord_steps = 0usize;
+        let (mut chord_fresh, mut chord_disabled) = (false, false);
         while !converged {
+            if !rn.is_finite() {
+                return Err(SolidError::NonFinite("residual".into()));
+            }
+            if chord_allowed && chord_steps < 3 * settings.max_iterations.max(1) {
+                let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
+                if self.chord_solve(&mut delta, c_mass, af) {
+                    let ut: Vec<f64> = (0..self.n_u).map(|i| u[i] + delta[i]).collect();
+                    let pt: Vec<f64> = (0..p.len()).map(|i| p[i] + delta[self.n_u + i]).collect();
+                    let (rt, mj) = eval(self, &ut, &pt, false);
+                    let rtn = self.norm_free(&rt);
+                    if mj > 0.0 && rtn.is_finite() && rtn <= 0.25 * rn {
+                        let du = delta.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        u = ut;
+                        p = pt;
+                        r = rt;
+                        rn = rtn;
+                        chord_steps += 1;
+                        self.stats.residuals.push(rn);
+                        self.stats.step_lengths.push(1.0);
+                        debug!(
+                            chord_step = chord_steps,
+                            residual = rn,
+                            increment = du,
+                            "solid chord step"
+                        );
+                        converged = rn <= tol
+                            || du <= 1e-14 * (1.0 + u.iter().map(|v| v * v).sum::<f64>().sqrt());
+                        continue;
+                    }
+                }
+                // A chord step from this solve's own fresh tangent that fails means
+                // the iterate is far from the solution: plain Newton from here on.
+                chord_disabled |= chord_fresh;
+            }
             if it >= settings.max_iterations {
                 return Err(SolidError::NotConverged {
                     iterations: it,
@@ -819,12 +943,14 @@ impl HyperelasticSolid {
                     ),
                 });
             }
-            if !rn.is_finite() {
-                return Err(SolidError::NonFinite("residual".into()));
-            }
+            // Tangent at the current iterate (line-search trials assemble residuals only).
+            let (r_here, _) = eval(self, &u, &p, true);
+            debug_assert_eq!(r_here.len(), r.len());
             let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
-            self.factor_and_solve(&mut delta)?;
+            self.factor_and_solve(&mut delta, Some((c_mass, af)))?;
             it += 1;
+            chord_allowed = !chord_disabled;
+            chord_fresh = true;
             // Backtracking line search (halving): the step is cut while it
             // inverts an element (det F ≤ 0), produces a non-finite residual, or
             // fails the decrease test `|r(α)| ≤ (1 − 10⁻⁴α)|r|` (default,
@@ -843,7 +969,7 @@ impl HyperelasticSolid {
                 let pt: Vec<f64> = (0..p.len())
                     .map(|i| p[i] + alpha * delta[self.n_u + i])
                     .collect();
-                let (rt, mj) = eval(self, &ut, &pt);
+                let (rt, mj) = eval(self, &ut, &pt, false);
                 let rtn = self.norm_free(&rt);
                 if mj > 0.0 && rtn.is_finite() {
                     let bound = if growth > 1.0 {
@@ -885,6 +1011,7 @@ impl HyperelasticSolid {
                     && alpha == 1.0);
         }
         self.stats.iterations = it;
+        self.stats.chord_steps = chord_steps;
         // Kinematics.
         let (v, a) = if dynamic {
             let a1 = accel(&u);

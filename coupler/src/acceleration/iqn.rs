@@ -167,6 +167,17 @@ pub struct IqnIlsConfig {
     /// the third iteration of the first window (interface residual 1.5e-4 m, ~8 radii);
     /// 0.1 converged it in 28 iterations.
     pub unlearned_relaxation: f64,
+    /// When set, the unlearned complement is split: its rigid-mode part (two translations and
+    /// the rotation of every 2D vector block about the current interface centroid, see
+    /// [`super::rigid_modes`]) is relaxed with this factor, the rest (deformation) with
+    /// `unlearned_relaxation`. For a free-floating particle only the rigid modes (DN gain
+    /// ~dt·ξ/M ≫ 1) need a small factor, while the deformation modes of a soft capsule
+    /// (gain ~μ/(G·dt) ≲ 1) are best taken with ~1: on the seed capsule (fig. 7b, dt = 0.2 ms)
+    /// `Some(0.1)` with `unlearned_relaxation = 1` against `None` with 0.1 is measured in
+    /// `coupler/README.md`. Needs the window context's interface coordinates; without them
+    /// the split is skipped. Default `None` (one factor, as before).
+    #[serde(default)]
+    pub rigid_mode_relaxation: Option<f64>,
 }
 
 impl Default for IqnIlsConfig {
@@ -179,6 +190,7 @@ impl Default for IqnIlsConfig {
             preconditioner: PreconditionerKind::ResidualSum,
             force_initial_relaxation: false,
             unlearned_relaxation: 0.1,
+            rigid_mode_relaxation: None,
         }
     }
 }
@@ -192,6 +204,25 @@ pub struct IqnIls {
     columns: Columns,
     previous: Option<(Vec<f64>, Vec<f64>)>,
     window: u64,
+    /// Orthonormal rigid modes of the current window (full-length vectors), for
+    /// `rigid_mode_relaxation`.
+    #[serde(default)]
+    rigid_basis: Vec<Vec<f64>>,
+}
+
+/// `out += ω_def · r + (ω_rigid − ω_def) · Φ Φᵀ r` for an orthonormal basis `Φ`.
+fn add_split_relaxation(
+    basis: &[Vec<f64>],
+    r: &[f64],
+    omega_def: f64,
+    omega_rigid: f64,
+    out: &mut [f64],
+) {
+    axpy(omega_def, r, out);
+    for p in basis {
+        let c = crate::linalg::dot(p, r);
+        axpy((omega_rigid - omega_def) * c, p, out);
+    }
 }
 
 impl IqnIls {
@@ -205,6 +236,7 @@ impl IqnIls {
             columns: Columns::default(),
             previous: None,
             window: 0,
+            rigid_basis: Vec::new(),
         }
     }
 
@@ -271,12 +303,33 @@ impl Acceleration for IqnIls {
     fn begin_window(&mut self, context: &WindowContext) {
         self.window = context.window;
         self.previous = None;
+        self.rigid_basis.clear();
+        if let (Some(_), Some(coords), Some(layout)) = (
+            self.config.rigid_mode_relaxation,
+            context.interface_coords,
+            self.layout.as_ref(),
+        ) {
+            for (b, block) in layout.blocks().iter().enumerate() {
+                if !block.vector_2d || block.len != coords.len() {
+                    continue;
+                }
+                for mode in super::rigid_modes(coords) {
+                    let mut full = vec![0.0; layout.len()];
+                    full[layout.range(b)].copy_from_slice(&mode);
+                    self.rigid_basis.push(full);
+                }
+            }
+        }
     }
     fn accelerate(&mut self, x: &[f64], x_tilde: &[f64], x_next: &mut [f64]) -> AccelerationInfo {
         let layout = self
             .layout
             .as_ref()
             .expect("IqnIls::initialize must be called first");
+        let rigid = self
+            .config
+            .rigid_mode_relaxation
+            .filter(|_| !self.rigid_basis.is_empty());
         let first = self.previous.is_none();
         let (r, filtered) = update_columns(
             layout,
@@ -292,8 +345,10 @@ impl Acceleration for IqnIls {
         let m = self.columns.qr.cols();
         if m == 0 || (first && self.config.force_initial_relaxation) {
             let w = self.config.initial_relaxation;
-            for i in 0..x.len() {
-                x_next[i] = x[i] + w * r[i];
+            x_next.copy_from_slice(x);
+            match rigid {
+                Some(wr) => add_split_relaxation(&self.rigid_basis, &r, w, wr, x_next),
+                None => axpy(w, &r, x_next),
             }
             return AccelerationInfo {
                 columns_used: 0,
@@ -305,7 +360,15 @@ impl Acceleration for IqnIls {
         neg_rs.iter_mut().for_each(|v| *v = -*v);
         let alpha = self.columns.qr.solve_least_squares(&neg_rs);
         let wc = self.config.unlearned_relaxation;
-        if wc == 1.0 {
+        if let Some(wr) = rigid {
+            // x + (W − V) α + ω_def (r + V α) + (ω_rigid − ω_def) Φ Φᵀ (r + V α)
+            let mut complement = r.clone();
+            self.columns.add_v_combination(&alpha, &mut complement);
+            x_next.copy_from_slice(x);
+            add_split_relaxation(&self.rigid_basis, &complement, wc, wr, x_next);
+            let neg: Vec<f64> = alpha.iter().map(|a| -a).collect();
+            self.columns.add_v_combination(&neg, x_next);
+        } else if wc == 1.0 {
             x_next.copy_from_slice(x_tilde);
         } else {
             // x + ω r − (1 − ω) V α, then + W α below.
