@@ -10,6 +10,7 @@
 //! | [`norms`] | L2 / H1-seminorm errors of P2 scalar and vector fields, P1 (mean-free) L2 error, observed rates |
 //! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
 //! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
+//! | [`locate`] | [`locate::PointLocator`]: owned bucket grid over (Bézier-hull) element boxes + Newton inversion of the P2 map ([`locate::invert_p2_map`]), nearest-element fallback |
 //! | [`linsolve`] | [`linsolve::SparseSolver`]: Cholesky, signed LDLᵀ (+ iterative refinement), LU over faer, symbolic reuse |
 //! | [`scalar`] | P2 scalar diffusion/mass/load/Neumann assembly refilled in place, Dirichlet data on parts, [`scalar::ScalarProblem`] |
 //! | [`sparse`] | sparsity pattern built once per topology, scatter maps, CSC matrix refilled in place, Dirichlet elimination |
@@ -20,6 +21,7 @@
 pub mod element;
 pub mod gmsh;
 pub mod linsolve;
+pub mod locate;
 pub mod mesh;
 pub mod norms;
 pub mod meshgen;
