@@ -6,7 +6,7 @@
 //! | [`window`] | particle-following window of a straight channel; particle area and centroid | §4 |
 //! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | §1 ALE |
 //! | [`geometry`] | exact P2 element and mesh areas, element `∫∇·w` (GCL diagnostic); quality itself is [`fem_kernel::quality`] | §4 |
-//! | [`transfer`](mod@transfer) | point location in P2 meshes and nodal field transfer ([`NodalTransfer`], [`transfer()`]) | §4 |
+//! | [`transfer`](mod@transfer) | nodal field transfer ([`NodalTransfer`], [`transfer()`]); point location is the kernel's [`fem_kernel::locate`], re-exported as [`PointLocator`] | §4 |
 //! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | contracts |
 //! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | §4 |
 //!
@@ -46,5 +46,5 @@ pub use motion::{
     RemeshReport, RemeshReportSummary, UpdateTimings,
 };
 pub use remesh::KernelRemesher;
-pub use transfer::{transfer, NodalTransfer, PointLocator, TransferError};
+pub use transfer::{transfer, Location, NodalTransfer, PointLocator, TransferError};
 pub use window::{enclosed_area_centroid, ChannelWindow, WindowMode};
