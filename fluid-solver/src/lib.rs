@@ -7,7 +7,7 @@
 //! | Smoluchowski slip on walls and particle (eqs. 7–8) | [`solver::FluidSolver`] Dirichlet data |
 //! | interface traction σ_f·n + σ_E·n (eq. 12) as nodal forces | [`forces`] |
 //! | Navier–Stokes convection (u − u_mesh)·∇u (effect) | [`stokes`], Newton in [`solver`] |
-//! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`locate`] |
+//! | Schäfer–Turek drag/lift, point evaluation | [`benchmark`], [`FluidSolver::pressure_at`] (point location: [`fem_kernel::locate`]) |
 //! | Taylor–Hood dof layout, pattern, and the Stokes solver (kernel signed LDLᵀ, node-grouped AMD) | [`stokes`] |
 //! | Stokes timing table vs DOLFINx + MUMPS | [`mod@bench`] (`benches/stokes.rs`) |
 //!
@@ -23,7 +23,6 @@ pub mod bench;
 pub mod benchmark;
 pub mod error;
 pub mod forces;
-pub mod locate;
 pub mod params;
 pub mod potential;
 pub mod solver;

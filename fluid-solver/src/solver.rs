@@ -28,13 +28,13 @@ use tracing::{debug, info};
 
 use crate::error::{lin, FluidError};
 use crate::forces::{maxwell_nodal_forces, InterfaceForces};
-use crate::locate::PointLocator;
 use crate::params::{
     ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
     FluidParams, FluidSolverOptions, InflowProfile, TimeScheme,
 };
 use crate::potential::{recovered_gradient, tangential_gradient_on_part, PotentialSolver};
 use crate::stokes::{element_system, ElementData, TaylorHoodDofs};
+use fem_kernel::locate::{Location, PointLocator};
 
 /// A body force density f(x) (x in m, f in N/m³), e.g. for manufactured solutions.
 pub type BodyForce = Arc<dyn Fn([f64; 2]) -> [f64; 2] + Send + Sync>;
@@ -1218,15 +1218,19 @@ impl FluidSolver {
         )
     }
 
-    fn located(&mut self, point: [f64; 2]) -> Option<crate::locate::Location> {
-        if self.locator.as_ref().map(|l| l.0) != Some(self.geometry_version) {
-            self.locator = Some((
-                self.geometry_version,
-                PointLocator::new(&self.mesh, &self.mesh.nodes),
-            ));
+    /// Element and reference coordinates of `point` (m) in the current mesh; None
+    /// when the point is outside every element (outside measure > 1e-10, no
+    /// extrapolation) or not finite. The locator is cached per geometry version.
+    fn located(&mut self, point: [f64; 2]) -> Option<Location> {
+        let version = self.geometry_version;
+        if self.locator.as_ref().map(|l| l.0) != Some(version) {
+            self.locator = None;
         }
-        let loc = &self.locator.as_ref().expect("built").1;
-        loc.locate(&self.mesh, &self.mesh.nodes, point)
+        let mesh = &self.mesh;
+        let (_, loc) = self
+            .locator
+            .get_or_insert_with(|| (version, PointLocator::new(mesh, &mesh.nodes)));
+        loc.locate_inside(mesh, &mesh.nodes, point)
     }
 
     /// P1 pressure (Pa) at a point (m); None outside the mesh.
@@ -1255,5 +1259,99 @@ impl FluidSolver {
             v[1] += b[k] * self.solution[2 * el[k] + 1];
         }
         Some([v[0] * u, v[1] * u])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fem_kernel::meshgen::structured::rectangle;
+
+    /// Poiseuille flow u = 4U y(H−y)/H², p = 8μU(L−x)/H² lies in P2–P1, so point
+    /// evaluation at arbitrary points must return it to round-off; points outside
+    /// the channel give None (no extrapolation); after the mesh is translated the
+    /// cached locator is rebuilt (the same field is found at the shifted points).
+    #[test]
+    fn point_evaluation_inside_outside_and_after_mesh_motion() {
+        let (l, h, umax, mu) = (4e-6, 1e-6, 1e-4, 1e-3);
+        let mut mesh = rectangle([0.0, 0.0], l, h, 8, 4).unwrap();
+        for (old, new) in [
+            ("left", "inlet"),
+            ("right", "outlet"),
+            ("bottom", "wall_bottom"),
+            ("top", "wall_top"),
+        ] {
+            let k = mesh.part_id(old).unwrap();
+            mesh.parts[k] = new.to_string();
+        }
+        let bc = FlowBoundaryConditions::default()
+            .with(
+                "inlet",
+                FluidBoundaryKind::Inflow(InflowProfile::Parabolic { max_velocity: umax }),
+            )
+            .with("outlet", FluidBoundaryKind::NormalFlow { pressure: 0.0 })
+            .with("wall_bottom", FluidBoundaryKind::Wall)
+            .with("wall_top", FluidBoundaryKind::Wall);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: mu,
+            permittivity: 7.08e-10,
+            zeta_particle: 0.0,
+            zeta_wall: 0.0,
+            length_scale: 1e-6,
+            velocity_scale: umax,
+        };
+        let effects = FluidEffects {
+            pressure_flow: true,
+            ..Default::default()
+        };
+        let mut s = FluidSolver::new(
+            mesh.clone(),
+            vec![],
+            params,
+            effects,
+            bc,
+            None,
+            Default::default(),
+        )
+        .unwrap();
+        s.solve_flow(1e-3, &[]).unwrap();
+        let grad = 8.0 * mu * umax / (h * h);
+        let exact_u = |x: [f64; 2]| 4.0 * umax * x[1] * (h - x[1]) / (h * h);
+        let exact_p = |x: [f64; 2]| grad * (l - x[0]);
+        let probes: Vec<[f64; 2]> = (0..40)
+            .map(|k| {
+                let k = k as f64;
+                [l * ((k * 0.618034) % 1.0), h * ((k * 0.414214) % 1.0)]
+            })
+            .chain([[l, 0.5 * h], [0.5 * l, h], [0.0, 0.0]]) // on the boundary
+            .collect();
+        for &p in &probes {
+            let v = s.velocity_at(p).expect("inside");
+            let pr = s.pressure_at(p).expect("inside");
+            assert!((v[0] - exact_u(p)).abs() < 1e-9 * umax, "u at {p:?}");
+            assert!(v[1].abs() < 1e-9 * umax, "v at {p:?}");
+            assert!((pr - exact_p(p)).abs() < 1e-9 * grad * l, "p at {p:?}");
+        }
+        for p in [[-1e-8, 0.5 * h], [0.5 * l, h * 1.001], [2.0 * l, 3.0 * h]] {
+            assert!(s.velocity_at(p).is_none(), "{p:?} is outside");
+            assert!(s.pressure_at(p).is_none(), "{p:?} is outside");
+        }
+        assert!(s.pressure_at([f64::NAN, 0.0]).is_none());
+        // Translate the mesh by dx (the solution vector is unchanged).
+        let dx = 0.3 * l;
+        let moved: Vec<[f64; 2]> = mesh.nodes.iter().map(|x| [x[0] + dx, x[1]]).collect();
+        let w = vec![[0.0; 2]; moved.len()];
+        s.set_mesh_motion(&moved, &w).unwrap();
+        for &p in &probes {
+            let q = [p[0] + dx, p[1]];
+            let v = s.velocity_at(q).expect("inside the moved mesh");
+            assert!((v[0] - exact_u(p)).abs() < 1e-9 * umax, "u at {q:?}");
+            assert!((s.pressure_at(q).unwrap() - exact_p(p)).abs() < 1e-9 * grad * l);
+        }
+        assert!(
+            s.velocity_at([0.5 * dx, 0.5 * h]).is_none(),
+            "left of the moved mesh"
+        );
     }
 }
