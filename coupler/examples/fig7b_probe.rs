@@ -19,6 +19,7 @@ fn main() {
     };
     let mut windows = usize::MAX;
     let mut probe = false;
+    let mut extrap = None;
     let mut ils = coupler::acceleration::IqnIlsConfig::default();
     let mut imvj: Option<coupler::acceleration::IqnImvjConfig> = None;
     for a in &args {
@@ -28,10 +29,14 @@ fn main() {
             let f = || v.parse::<f64>().expect("number");
             if k == "probe" {
                 probe = v == "1";
+            } else if k == "extrap" {
+                extrap = Some(f() as usize);
             } else if k == "omega_u" {
                 ils.unlearned_relaxation = f();
             } else if k == "omega_r" {
                 ils.rigid_mode_relaxation = Some(f());
+            } else if k == "kappa" {
+                ils.max_step_ratio = Some(f());
             } else if k == "omega0" {
                 ils.initial_relaxation = f();
             } else if k == "reuse" {
@@ -53,12 +58,19 @@ fn main() {
     let t0 = Instant::now();
     let mut built = cases::fsi::build(&scene).expect("build");
     built.coupler.set_repeatability_probe(probe);
+    if let Some(o) = extrap {
+        built
+            .coupler
+            .set_extrapolation_order(o)
+            .expect("extrapolation order");
+    }
     if let Some(c) = imvj {
         built
             .coupler
             .replace_acceleration(Box::new(coupler::acceleration::IqnImvj::new(c)));
     } else if args.iter().any(|a| {
         a.contains("omega")
+            || a.starts_with("kappa")
             || a.starts_with("reuse")
             || a.starts_with("cols")
             || a.starts_with("filter")

@@ -859,6 +859,17 @@ impl Coupler {
         self.acceleration = acceleration;
     }
 
+    /// Changes the extrapolation order of the window's initial guess (0 or 1).
+    pub fn set_extrapolation_order(&mut self, order: usize) -> Result<(), CouplingError> {
+        if order > 1 {
+            return Err(CouplingError::Config(format!(
+                "`extrapolation_order` = {order} is not supported: use 0 (last value) or 1 (linear)"
+            )));
+        }
+        self.config.extrapolation_order = order;
+        Ok(())
+    }
+
     /// Switches the repeatability probe (see [`CouplingConfig::repeatability_probe`]) on or
     /// off for the following windows.
     pub fn set_repeatability_probe(&mut self, on: bool) {

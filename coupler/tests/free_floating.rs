@@ -457,3 +457,67 @@ fn participant_panic_on_its_thread_becomes_an_error() {
         other => panic!("expected a participant error, got {other:?}"),
     }
 }
+
+#[test]
+fn rigid_mode_split_of_the_unlearned_step_matches_monolithic_and_costs_no_more() {
+    // The unlearned IQN-ILS step relaxes the rigid-mode part (DN gain ≈ 43 here) with 0.05 and
+    // the deformation part (gains ≲ 2) with 0.5 (the default). Against one factor 0.5 for both
+    // (the rigid modes then grow ×21 per unlearned step) and one factor 0.1 (the deformation
+    // modes then converge at ≈ 0.9 per step), the split must converge to the same monolithic
+    // solution at about the same cost: this 32-node model has too few modes to separate the
+    // variants (measured totals 28 / 27 / 29 over 8 windows); the gain shows on the real
+    // capsule (348 interface nodes: 18.3 → 8.35 iterations per window, see IqnIlsConfig).
+    let m = model();
+    let dt = 1e-4;
+    let windows = 8;
+    let reference = monolithic(&m, dt, windows);
+    let mut totals = Vec::new();
+    for (label, config) in [
+        ("split 0.05 / 0.5", IqnIlsConfig::default()),
+        (
+            "one factor 0.5",
+            IqnIlsConfig {
+                rigid_mode_relaxation: None,
+                ..Default::default()
+            },
+        ),
+        (
+            "one factor 0.1",
+            IqnIlsConfig {
+                rigid_mode_relaxation: None,
+                unlearned_relaxation: 0.1,
+                ..Default::default()
+            },
+        ),
+    ] {
+        let mut c = coupler_with(
+            &m,
+            SchemeKind::SerialImplicit,
+            Box::new(IqnIls::new(config)),
+            false,
+        );
+        match run(&mut c, dt, windows) {
+            Ok(its) => {
+                println!("{label}: iterations {its:?}");
+                assert!(
+                    rel_diff(&c.state().displacement, &reference) < 1e-5,
+                    "{label}: differs from the monolithic solution"
+                );
+                totals.push(its.iter().sum::<usize>());
+            }
+            Err(e) => {
+                println!("{label}: failed ({e})");
+                totals.push(usize::MAX);
+            }
+        }
+    }
+    assert!(
+        totals[0] != usize::MAX,
+        "the split must converge every window"
+    );
+    let best = totals.iter().copied().min().unwrap();
+    assert!(
+        totals[0] <= best + best / 10 + 1,
+        "total iterations split / 0.5 / 0.1: {totals:?}"
+    );
+}

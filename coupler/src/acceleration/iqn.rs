@@ -162,10 +162,15 @@ pub struct IqnIlsConfig {
     /// on its complement (an inverse-Jacobian initial guess `−ω I` instead of `−I`). For a
     /// free-floating body, whose unlearned rigid modes have DN gains ≫ 1, this keeps the first
     /// iterations of the first windows from throwing the particle by many radii.
-    /// Default 0.1 (differs from preCICE, which has no such option and behaves as 1.0): on the
-    /// seed capsule (neo-Hookean, G0 = 25 Pa, dt = 0.1 ms) 1.0 made the solid's Newton fail in
-    /// the third iteration of the first window (interface residual 1.5e-4 m, ~8 radii);
-    /// 0.1 converged it in 28 iterations.
+    /// Default 0.5 on the deformation part, with the rigid-mode part at 0.05
+    /// ([`IqnIlsConfig::rigid_mode_relaxation`]); differs from preCICE, which has no such
+    /// option and behaves as 1.0. Measured on the seed fig. 7b run (free neo-Hookean capsule,
+    /// G0 = 25 Pa, dt = 0.2 ms, 160 windows): one factor 0.1 (the previous default) took 18.3
+    /// coupling iterations per window with 2 windows retried at dt/2; 0.5 + rigid 0.05 took
+    /// 8.35 with none retried. 1.0 (with or without the split) and 0.7 made the solid's Newton
+    /// fail in the first window (the capsule is thrown by radii); 0.4 and 0.6 failed in
+    /// windows 1 and 3 — the first windows, before the columns of past windows exist, are
+    /// sensitive to this factor.
     pub unlearned_relaxation: f64,
     /// When set, the unlearned complement is split: its rigid-mode part (two translations and
     /// the rotation of every 2D vector block about the current interface centroid, see
@@ -173,11 +178,19 @@ pub struct IqnIlsConfig {
     /// `unlearned_relaxation`. For a free-floating particle only the rigid modes (DN gain
     /// ~dt·ξ/M ≫ 1) need a small factor, while the deformation modes of a soft capsule
     /// (gain ~μ/(G·dt) ≲ 1) are best taken with ~1: on the seed capsule (fig. 7b, dt = 0.2 ms)
-    /// `Some(0.1)` with `unlearned_relaxation = 1` against `None` with 0.1 is measured in
-    /// `coupler/README.md`. Needs the window context's interface coordinates; without them
-    /// the split is skipped. Default `None` (one factor, as before).
+    /// see `unlearned_relaxation` for the measurements. Needs the window context's interface
+    /// coordinates; without them the split is skipped. Default `Some(0.05)` (`None`: one
+    /// factor for the whole complement, the behaviour before).
     #[serde(default)]
     pub rigid_mode_relaxation: Option<f64>,
+    /// When set, a quasi-Newton step longer than this factor times the residual (scaled
+    /// norms) is shortened to it. A Dirichlet–Neumann map whose Jacobian has only negative
+    /// real eigenvalues λ (the fluid opposes the motion: drag, added mass) has Newton steps
+    /// `(I − J)⁻¹ r` no longer than `|r|`, so a much longer step comes from a poorly learned
+    /// least-squares fit; on the free capsule such steps crush the particle and the solid's
+    /// Newton fails. Default `None`.
+    #[serde(default)]
+    pub max_step_ratio: Option<f64>,
 }
 
 impl Default for IqnIlsConfig {
@@ -189,8 +202,9 @@ impl Default for IqnIlsConfig {
             filter_limit: 1e-2,
             preconditioner: PreconditionerKind::ResidualSum,
             force_initial_relaxation: false,
-            unlearned_relaxation: 0.1,
-            rigid_mode_relaxation: None,
+            unlearned_relaxation: 0.5,
+            rigid_mode_relaxation: Some(0.05),
+            max_step_ratio: None,
         }
     }
 }
@@ -379,6 +393,19 @@ impl Acceleration for IqnIls {
             self.columns.add_v_combination(&scaled, x_next);
         }
         self.columns.add_w_combination(&alpha, x_next);
+        if let Some(kappa) = self.config.max_step_ratio {
+            // Safeguard: |x_next − x| ≤ κ |r| (scaled norms).
+            let step: Vec<f64> = x_next.iter().zip(x).map(|(a, b)| a - b).collect();
+            let step_norm = crate::linalg::norm(&self.preconditioner.scaled(layout, &step));
+            let r_norm = crate::linalg::norm(&self.preconditioner.scaled(layout, &r));
+            if step_norm > kappa * r_norm && step_norm > 0.0 {
+                let c = kappa * r_norm / step_norm;
+                debug!(step_norm, r_norm, factor = c, "IQN-ILS step limited");
+                for i in 0..x.len() {
+                    x_next[i] = x[i] + c * step[i];
+                }
+            }
+        }
         debug!(columns = m, filtered, "IQN-ILS step");
         AccelerationInfo {
             columns_used: m,
