@@ -476,6 +476,32 @@ impl SparseSolver {
         }
     }
 
+    /// One solve with the current factors and no iterative refinement, accuracy check or
+    /// timing report: for callers that correct the solution themselves (chord / modified
+    /// Newton steps, whose outer residual check accepts or rejects the step). For the
+    /// signed LDLᵀ the result carries the regularisation error (backward error ~δ = 1e-10
+    /// relative on Taylor–Hood Stokes). `rhs` is overwritten by the solution.
+    pub fn solve_in_place_unrefined(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolveError> {
+        if !self.factorized {
+            return Err(LinearSolveError::NotFactorized);
+        }
+        let n = self.pattern.as_ref().map_or(0, |p| p.n());
+        if rhs.len() != n {
+            return Err(LinearSolveError::Dimension {
+                expected: n,
+                got: rhs.len(),
+            });
+        }
+        let t = Instant::now();
+        self.raw_solve(rhs);
+        self.timings.solve += t.elapsed().as_secs_f64();
+        self.timings.n_solve += 1;
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return Err(LinearSolveError::NonFinite);
+        }
+        Ok(())
+    }
+
     /// Refinement steps and residual of the last solve.
     pub fn last_solve_report(&self) -> SolveReport {
         self.last_report
@@ -1004,6 +1030,24 @@ mod tests {
         (0..n)
             .map(|i| ((i * 7919 % 101) as f64 - 50.0) / 17.0)
             .collect()
+    }
+
+    #[test]
+    fn unrefined_solve_matches_refined_on_spd_and_needs_factors() {
+        let a = laplace(20, 0.1);
+        let b = rhs(a.n());
+        let mut s = SparseSolver::signed_ldlt(vec![1; a.n()], Parallelism::Sequential);
+        let mut x = b.clone();
+        assert!(matches!(
+            s.solve_in_place_unrefined(&mut x),
+            Err(LinearSolveError::NotFactorized)
+        ));
+        s.factorize(&a).unwrap();
+        s.solve_in_place_unrefined(&mut x).unwrap();
+        // SPD: no pivot is regularised, so one triangular solve pair is accurate to round-off.
+        assert!(rel_residual(&a, &x, &b) < 1e-12);
+        let mut short = vec![0.0; 3];
+        assert!(s.solve_in_place_unrefined(&mut short).is_err());
     }
 
     #[test]

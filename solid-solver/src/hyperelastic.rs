@@ -24,6 +24,20 @@
 //! while the pressure (a Lagrange multiplier) and the constraint are taken at
 //! `t_{n+1}` so that `J = 1` holds at every accepted step.
 //!
+//! # Newton iterations and factor reuse
+//!
+//! Line-search trials assemble residuals only; the tangent is assembled where it
+//! is factorised. The factors of the last tangent are kept (with its mass
+//! coefficient and α_f) and the next solve — typically the next coupling iteration
+//! of the same window, restored to the same accepted state with slightly different
+//! interface forces — first takes chord steps `K_old δ = −r`, each kept only if it
+//! cuts `|r|` at least 4-fold; otherwise a fresh tangent is factorised at that
+//! point. Measured on the fig. 7b capsule (6396 dofs, 2-core machine): a fresh
+//! solve is one factorisation (≈ 14 ms) plus ~5 chord steps; in later windows most
+//! coupling iterations need no factorisation at all. When the sign-regularised
+//! LDLᵀ fails or its refined solve stays inaccurate (indefinite tangent: backward
+//! error 1e-3 was seen at t = 12.4 ms), the tangent is refactorised with LU.
+//!
 //! # Scaling
 //!
 //! Internally lengths are divided by `L` (largest extent of the reference mesh)
@@ -139,6 +153,9 @@ pub struct HyperelasticSolid {
     trial: State,
     saved: State,
     trial_is_guess: bool,
+    /// Step length (s) and displacement / pressure increments of the last accepted step,
+    /// for the predictor of the next step's first solve.
+    last_increment: Option<(f64, Vec<f64>, Vec<f64>)>,
     stats: StepStats,
 }
 
@@ -314,6 +331,7 @@ impl HyperelasticSolid {
             trial: state.clone(),
             saved: state,
             trial_is_guess: false,
+            last_increment: None,
             stats: StepStats::default(),
             mesh,
             config,
@@ -447,6 +465,7 @@ impl HyperelasticSolid {
         self.trial = self.accepted.clone();
         self.accepted.initial = true;
         self.trial_is_guess = false;
+        self.last_increment = None;
         Ok(())
     }
 
@@ -727,10 +746,12 @@ impl HyperelasticSolid {
             }
         }
         let t = Instant::now();
+        // No iterative refinement: the chord step is accepted only if it cuts the true
+        // residual 4-fold, which also covers the regularisation error of the LDLᵀ.
         let ok = if h.lu {
-            self.lu_fallback.solve_in_place(&self.matrix, rhs).is_ok()
+            self.lu_fallback.solve_in_place_unrefined(rhs).is_ok()
         } else {
-            self.linear.solve_in_place(&self.matrix, rhs).is_ok()
+            self.linear.solve_in_place_unrefined(rhs).is_ok()
         };
         self.stats.solve_seconds += t.elapsed().as_secs_f64();
         ok && rhs.iter().all(|v| v.is_finite())
@@ -811,6 +832,15 @@ impl HyperelasticSolid {
             .collect();
         let (mut u, mut p) = if self.trial_is_guess {
             (self.trial.u.clone(), self.trial.p.clone())
+        } else if let (true, Some((dt_prev, du, dp))) = (dynamic, &self.last_increment) {
+            // Constant-rate extrapolation of the accepted displacements and pressures:
+            // a better first guess than u_n + dt v_n when v_n rings (Newmark average
+            // acceleration is undamped, and a free particle's velocity relaxes within
+            // µs ≪ dt, so v_n alternates about its mean from step to step).
+            let c = dt / dt_prev;
+            let u: Vec<f64> = (0..self.n_u).map(|i| acc_n.u[i] + c * du[i]).collect();
+            let p: Vec<f64> = (0..acc_n.p.len()).map(|i| acc_n.p[i] + c * dp[i]).collect();
+            (u, p)
         } else if dynamic {
             let u: Vec<f64> = (0..self.n_u)
                 .map(|i| acc_n.u[i] + dt * acc_n.v[i])
@@ -1052,6 +1082,7 @@ impl HyperelasticSolid {
         self.accept_step();
         self.accepted.time -= 1.0;
         self.accepted.initial = true;
+        self.last_increment = None;
         Ok(())
     }
 
@@ -1245,6 +1276,26 @@ impl SolidParticipant for HyperelasticSolid {
         })
     }
     fn accept_step(&mut self) {
+        let dt = self.trial.time - self.accepted.time;
+        self.last_increment = if dt > 0.0 && self.trial.u.len() == self.accepted.u.len() {
+            Some((
+                dt,
+                self.trial
+                    .u
+                    .iter()
+                    .zip(&self.accepted.u)
+                    .map(|(a, b)| a - b)
+                    .collect(),
+                self.trial
+                    .p
+                    .iter()
+                    .zip(&self.accepted.p)
+                    .map(|(a, b)| a - b)
+                    .collect(),
+            ))
+        } else {
+            None
+        };
         self.accepted = self.trial.clone();
         self.trial_is_guess = false;
     }
