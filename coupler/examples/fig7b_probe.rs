@@ -58,12 +58,10 @@ fn main() {
     let t0 = Instant::now();
     let mut built = cases::fsi::build(&scene).expect("build");
     built.coupler.set_repeatability_probe(probe);
-    if let Some(o) = extrap {
-        built
-            .coupler
-            .set_extrapolation_order(o)
-            .expect("extrapolation order");
-    }
+    let extrap_after: usize = std::env::var("EXTRAP_AFTER")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
     if let Some(c) = imvj {
         built
             .coupler
@@ -95,6 +93,9 @@ fn main() {
     let mut done = 0;
     println!("window  t(ms)  it  fluid_s  solid_s  wall_s  repeat  residual history");
     for w in 0..n_windows.min(windows) {
+        if let (Some(o), true) = (extrap, w == extrap_after) {
+            built.coupler.set_extrapolation_order(o).expect("extrapolation order");
+        }
         match built.coupler.advance(dt) {
             Ok(r) => {
                 iters += r.iterations;
