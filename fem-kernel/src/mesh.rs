@@ -173,7 +173,10 @@ impl TriMesh {
             if b.part >= self.parts.len() {
                 return Err(format!("boundary edge {i} has unknown part {}", b.part));
             }
-            let c = self.elements.get(b.element).ok_or("boundary element out of range")?;
+            let c = self
+                .elements
+                .get(b.element)
+                .ok_or("boundary element out of range")?;
             let (i0, i1) = EDGE_CORNERS[b.local_edge];
             if [c[i0], c[i1], c[3 + b.local_edge]] != b.nodes {
                 return Err(format!("boundary edge {i} does not match its element"));

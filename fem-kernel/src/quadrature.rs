@@ -139,7 +139,10 @@ impl LineQuadrature {
     pub fn gauss(n: usize) -> Self {
         let (x, w): (&[f64], &[f64]) = match n {
             1 => (&[0.0], &[2.0]),
-            2 => (&[-0.577_350_269_189_625_8, 0.577_350_269_189_625_8], &[1.0, 1.0]),
+            2 => (
+                &[-0.577_350_269_189_625_8, 0.577_350_269_189_625_8],
+                &[1.0, 1.0],
+            ),
             3 => (
                 &[-0.774_596_669_241_483_4, 0.0, 0.774_596_669_241_483_4],
                 &[5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],
@@ -233,7 +236,12 @@ mod tests {
                     (num - exact).abs() / exact
                 })
                 .fold(0.0, f64::max);
-            assert!(worst > 1e-10, "rule of degree {} is exact to {}", q.degree, d1);
+            assert!(
+                worst > 1e-10,
+                "rule of degree {} is exact to {}",
+                q.degree,
+                d1
+            );
         }
     }
 

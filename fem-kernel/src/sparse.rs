@@ -273,11 +273,7 @@ impl CscMatrix {
         let p = &*self.pattern;
         // SAFETY of the invariants faer checks: pointers are monotone, rows sorted and in range.
         let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
-            p.n,
-            p.n,
-            &p.col_ptr,
-            None,
-            &p.row_idx,
+            p.n, p.n, &p.col_ptr, None, &p.row_idx,
         );
         faer::sparse::SparseColMatRef::new(sym, &self.values)
     }
@@ -290,7 +286,10 @@ mod tests {
     #[test]
     fn pattern_scatter_and_dirichlet() {
         let cliques: Vec<Vec<usize>> = vec![vec![0, 1, 2], vec![1, 2, 3]];
-        let pat = Arc::new(SparsityPattern::from_cliques(4, cliques.iter().map(|c| c.as_slice())));
+        let pat = Arc::new(SparsityPattern::from_cliques(
+            4,
+            cliques.iter().map(|c| c.as_slice()),
+        ));
         assert_eq!(pat.nnz(), 14); // 4x4 minus (0,3),(3,0)
         let sc = pat.scatter_map(cliques.iter().map(|c| c.as_slice()));
         let mut a = CscMatrix::zeros(pat.clone());
@@ -302,7 +301,15 @@ mod tests {
         let x = [1.0, 2.0, 3.0, 4.0];
         let mut y = [0.0; 4];
         a.mul_vec(&x, &mut y);
-        assert_eq!(y, [2.0 - 2.0 - 3.0, -1.0 + 8.0 - 6.0 - 4.0, -1.0 - 4.0 + 12.0 - 4.0, -2.0 - 3.0 + 8.0]);
+        assert_eq!(
+            y,
+            [
+                2.0 - 2.0 - 3.0,
+                -1.0 + 8.0 - 6.0 - 4.0,
+                -1.0 - 4.0 + 12.0 - 4.0,
+                -2.0 - 3.0 + 8.0
+            ]
+        );
         let mut rhs = [0.0; 4];
         let fixed = [true, false, false, false];
         a.apply_dirichlet(&fixed, &[5.0, 0.0, 0.0, 0.0], &mut rhs);
