@@ -1257,9 +1257,18 @@ impl SolidParticipant for HyperelasticSolid {
             )));
         }
         let ext = self.external_load(interface_forces)?;
-        if let Err(e) = self.newton_step(dt, ext) {
+        if let Err(e) = self.newton_step(dt, ext.clone()) {
+            let warm = self.trial_is_guess;
             self.trial_is_guess = false;
-            return Err(e);
+            if !warm {
+                return Err(e);
+            }
+            // The warm start (the previous coupling iterate) can be a far, strongly
+            // deformed state left by a wild coupling iterate, where Newton stalls on an
+            // indefinite tangent; the accepted-state predictor is then the better start.
+            info!(error = %e, "solid: Newton from the previous iterate failed, retrying from the predictor");
+            self.factors = None;
+            self.newton_step(dt, ext)?;
         }
         let l = self.length_scale;
         Ok(InterfaceMotion {
