@@ -461,7 +461,7 @@ fn participant_panic_on_its_thread_becomes_an_error() {
 #[test]
 fn rigid_mode_split_of_the_unlearned_step_matches_monolithic_and_costs_no_more() {
     // The unlearned IQN-ILS step relaxes the rigid-mode part (DN gain ≈ 43 here) with 0.05 and
-    // the deformation part (gains ≲ 2) with 0.5 (the default). Against one factor 0.5 for both
+    // the deformation part (gains ≲ 2) with 0.5. Against one factor 0.5 for both
     // (the rigid modes then grow ×21 per unlearned step) and one factor 0.1 (the deformation
     // modes then converge at ≈ 0.9 per step), the split must converge to the same monolithic
     // solution at about the same cost: this 32-node model has too few modes to separate the
@@ -473,22 +473,22 @@ fn rigid_mode_split_of_the_unlearned_step_matches_monolithic_and_costs_no_more()
     let reference = monolithic(&m, dt, windows);
     let mut totals = Vec::new();
     for (label, config) in [
-        ("split 0.05 / 0.5", IqnIlsConfig::default()),
+        (
+            "split 0.05 / 0.5",
+            IqnIlsConfig {
+                rigid_mode_relaxation: Some(0.05),
+                unlearned_relaxation: 0.5,
+                ..Default::default()
+            },
+        ),
         (
             "one factor 0.5",
             IqnIlsConfig {
-                rigid_mode_relaxation: None,
+                unlearned_relaxation: 0.5,
                 ..Default::default()
             },
         ),
-        (
-            "one factor 0.1",
-            IqnIlsConfig {
-                rigid_mode_relaxation: None,
-                unlearned_relaxation: 0.1,
-                ..Default::default()
-            },
-        ),
+        ("one factor 0.1 (default)", IqnIlsConfig::default()),
     ] {
         let mut c = coupler_with(
             &m,

@@ -162,15 +162,16 @@ pub struct IqnIlsConfig {
     /// on its complement (an inverse-Jacobian initial guess `−ω I` instead of `−I`). For a
     /// free-floating body, whose unlearned rigid modes have DN gains ≫ 1, this keeps the first
     /// iterations of the first windows from throwing the particle by many radii.
-    /// Default 0.5 on the deformation part, with the rigid-mode part at 0.05
-    /// ([`IqnIlsConfig::rigid_mode_relaxation`]); differs from preCICE, which has no such
-    /// option and behaves as 1.0. Measured on the seed fig. 7b run (free neo-Hookean capsule,
-    /// G0 = 25 Pa, dt = 0.2 ms, 160 windows): one factor 0.1 (the previous default) took 18.3
-    /// coupling iterations per window with 2 windows retried at dt/2; 0.5 + rigid 0.05 took
-    /// 8.35 with none retried. 1.0 (with or without the split) and 0.7 made the solid's Newton
+    /// Default 0.1 (differs from preCICE, which has no such option and behaves as 1.0).
+    /// Measured on the seed fig. 7b run (free neo-Hookean capsule, G0 = 25 Pa, dt = 0.2 ms,
+    /// 160 windows): 0.1 took 18.3 coupling iterations per window (2 windows retried at dt/2);
+    /// 0.5 with the rigid-mode part at 0.05 ([`IqnIlsConfig::rigid_mode_relaxation`]) took
+    /// 9.1 with none retried. 1.0 (with or without the split) and 0.7 made the solid's Newton
     /// fail in the first window (the capsule is thrown by radii); 0.4 and 0.6 failed in
-    /// windows 1 and 3 — the first windows, before the columns of past windows exist, are
-    /// sensitive to this factor.
+    /// windows 1 and 3 — the first windows, before past columns exist, are sensitive to it.
+    /// At dt = 1 µs the deformation modes' gain μ/(G0·dt) is ≈ 40 and 0.5 fails (71 retried
+    /// windows in `tests/tests/hard_cases.rs::tiny_time_step`) where 0.1 passes: choose the
+    /// factor from that gain (as `cases` does), not one value for every dt.
     pub unlearned_relaxation: f64,
     /// When set, the unlearned complement is split: its rigid-mode part (two translations and
     /// the rotation of every 2D vector block about the current interface centroid, see
@@ -179,8 +180,8 @@ pub struct IqnIlsConfig {
     /// ~dt·ξ/M ≫ 1) need a small factor, while the deformation modes of a soft capsule
     /// (gain ~μ/(G·dt) ≲ 1) are best taken with ~1: on the seed capsule (fig. 7b, dt = 0.2 ms)
     /// see `unlearned_relaxation` for the measurements. Needs the window context's interface
-    /// coordinates; without them the split is skipped. Default `Some(0.05)` (`None`: one
-    /// factor for the whole complement, the behaviour before).
+    /// coordinates; without them the split is skipped. Default `None` (one factor for the
+    /// whole complement).
     #[serde(default)]
     pub rigid_mode_relaxation: Option<f64>,
     /// When set, a quasi-Newton step longer than this factor times the residual (scaled
@@ -202,8 +203,8 @@ impl Default for IqnIlsConfig {
             filter_limit: 1e-2,
             preconditioner: PreconditionerKind::ResidualSum,
             force_initial_relaxation: false,
-            unlearned_relaxation: 0.5,
-            rigid_mode_relaxation: Some(0.05),
+            unlearned_relaxation: 0.1,
+            rigid_mode_relaxation: None,
             max_step_ratio: None,
         }
     }
