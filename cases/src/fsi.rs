@@ -454,13 +454,33 @@ fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Accelera
             initial_relaxation: c.initial_relaxation,
             ..Default::default()
         })),
-        AccelerationKind::IqnIls => Box::new(IqnIls::new(IqnIlsConfig {
-            initial_relaxation: c.initial_relaxation,
-            max_used_iterations: c.max_used_iterations,
-            time_windows_reused: c.time_windows_reused,
-            filter_limit: c.filter_limit,
-            ..Default::default()
-        })),
+        AccelerationKind::IqnIls => {
+            // Unlearned IQN-ILS step from the deformation modes' Dirichlet–Neumann gain
+            // μ/(G0·dt) (viscous relaxation time of the soft capsule over the window). When it
+            // is small (fig. 7b: 1e-3/(25 · 2e-4) = 0.2) only the rigid modes (gain ≈ dt·ξ/M,
+            // ~40) need a small factor: deformation 0.5, rigid modes 0.05 took 9.1 coupling
+            // iterations per window instead of 18.3 (coupler README). At small dt the
+            // deformation gain is large (≈ 40 at dt = 1 µs) and 0.5 fails there: keep 0.1.
+            let deformation_gain =
+                match (scene.solid.model.is_deformable(), scene.solid.shear_modulus) {
+                    (true, Some(g)) if g > 0.0 => scene.fluid.viscosity / (g * scene.time.step),
+                    _ => f64::INFINITY,
+                };
+            let (unlearned_relaxation, rigid_mode_relaxation) = if deformation_gain <= 0.5 {
+                (0.5, Some(0.05))
+            } else {
+                (0.1, None)
+            };
+            Box::new(IqnIls::new(IqnIlsConfig {
+                initial_relaxation: c.initial_relaxation,
+                max_used_iterations: c.max_used_iterations,
+                time_windows_reused: c.time_windows_reused,
+                filter_limit: c.filter_limit,
+                unlearned_relaxation,
+                rigid_mode_relaxation,
+                ..Default::default()
+            }))
+        }
         AccelerationKind::IqnImvj => Box::new(IqnImvj::new(IqnImvjConfig {
             initial_relaxation: c.initial_relaxation,
             ..Default::default()
