@@ -315,7 +315,7 @@ impl Default for Coupling {
             max_used_iterations: 100,
             time_windows_reused: 10,
             filter_limit: 1e-2,
-            relative_tolerance: 1e-5,
+            relative_tolerance: 1e-4,
             absolute_tolerance: 1e-13,
             max_iterations: 60,
             geometry: GeometryCoupling::Lagged,

@@ -1,7 +1,7 @@
 //! Coupling diagnostics on the real seed run (the cases wiring of fluid, mesh motion and
 //! solid): per-window iterations, residual history, stage times, repeatability.
 //!
-//! `cargo run --release -p coupler --example fig7b_probe -- [scene.toml] [windows] [key=value ...]`
+//! `cargo run --release -p cases --example coupling_probe -- [scene.toml] [windows] [key=value ...]`
 //! (no scene: the built-in default, seed fig. 7b). `probe=1` turns the repeatability probe on.
 
 use cases::scene::Scene;
@@ -15,7 +15,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut scene = match args.first().filter(|a| a.ends_with(".toml")) {
         Some(p) => Scene::load(std::path::Path::new(p)).expect("scene"),
-        None => Scene::from_toml_str(include_str!("../../cases/scenes/default.toml")).unwrap(),
+        None => Scene::from_toml_str(include_str!("../scenes/default.toml")).unwrap(),
     };
     let mut windows = usize::MAX;
     let mut probe = false;
