@@ -94,7 +94,10 @@ fn main() {
     println!("window  t(ms)  it  fluid_s  solid_s  wall_s  repeat  residual history");
     for w in 0..n_windows.min(windows) {
         if let (Some(o), true) = (extrap, w == extrap_after) {
-            built.coupler.set_extrapolation_order(o).expect("extrapolation order");
+            built
+                .coupler
+                .set_extrapolation_order(o)
+                .expect("extrapolation order");
         }
         match built.coupler.advance(dt) {
             Ok(r) => {
