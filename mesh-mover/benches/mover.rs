@@ -2,11 +2,10 @@
 //!
 //! Goal (issue 5): one `MeshMotion::update` (window + harmonic extension
 //! back-substitution + quality watch + BDF mesh velocity) costs < 10 % of one
-//! Taylor–Hood Stokes solve on the same fluid mesh. The Stokes cost is measured
-//! here as what the fluid solver has to do every time the mesh moves: assemble
-//! the P2–P1 saddle-point matrix on the moved mesh, factorise it with the kernel's
-//! `SparseSolver::signed_ldlt` (+1 velocity / −1 pressure dofs; symbolic analysis
-//! reused) and solve once with iterative refinement.
+//! Taylor–Hood Stokes solve on the same fluid mesh. The Stokes cost is the fluid
+//! solver's own (`fluid_solver::FluidSolver`, steady Stokes, seed water): what it
+//! does every time the mesh moves — refill the P2–P1 saddle-point matrix on the
+//! moved mesh, refactorise it (symbolic analysis reused) and solve.
 //!
 //! Mesh: the seed's channel (100 µm × 50 µm) around the 12 µm × 2 µm capsule at
 //! 90°, kernel mesher at resolution 4 and 8 (`MeshSizing::from_resolution`).
@@ -14,13 +13,8 @@
 //!
 //! Run: `cargo bench -p mesh-mover --bench mover`.
 
-use std::sync::Arc;
 use std::time::Instant;
 
-use fem_kernel::element::P2Element;
-use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
-use fem_kernel::mesh::TriMesh;
-use fem_kernel::sparse::{CscMatrix, ScatterMap, SparsityPattern};
 use mesh_mover::{MeshMotion, MeshMotionParams};
 
 #[path = "../tests/common/mod.rs"]
@@ -29,94 +23,6 @@ mod common;
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
-}
-
-/// Taylor–Hood Stokes operator on `mesh` at `coords`: dofs
-/// `[u_x (n nodes), u_y (n nodes), p (n_vertices)]`,
-/// `A = [[μK, 0, Bxᵀ], [0, μK, Byᵀ], [Bx, By, 0]]`, `B = −∫ q ∇·u`.
-struct Stokes {
-    pattern: Arc<SparsityPattern>,
-    scatter: ScatterMap,
-    n: usize,
-    nv: usize,
-}
-
-impl Stokes {
-    fn new(mesh: &TriMesh) -> Self {
-        let n = mesh.nodes.len();
-        let nv = mesh.n_vertices;
-        let cliques: Vec<Vec<usize>> = mesh
-            .elements
-            .iter()
-            .map(|c| {
-                let mut d: Vec<usize> = c.to_vec();
-                d.extend(c.iter().map(|k| n + k));
-                d.extend(c[..3].iter().map(|k| 2 * n + k));
-                d
-            })
-            .collect();
-        let pattern = Arc::new(SparsityPattern::from_cliques(
-            2 * n + nv,
-            cliques.iter().map(|c| c.as_slice()),
-        ));
-        let scatter = pattern.scatter_map(cliques.iter().map(|c| c.as_slice()));
-        Stokes {
-            pattern,
-            scatter,
-            n,
-            nv,
-        }
-    }
-
-    fn assemble(&self, mesh: &TriMesh, coords: &[[f64; 2]], a: &mut CscMatrix) {
-        let scatter = &self.scatter;
-        a.set_zero();
-        let mut el = P2Element::new(2);
-        let mut local = [0.0; 15 * 15];
-        for (e, c) in mesh.elements.iter().enumerate() {
-            let x: [[f64; 2]; 6] = std::array::from_fn(|i| coords[c[i]]);
-            el.reinit(&x);
-            local.iter_mut().for_each(|v| *v = 0.0);
-            for q in 0..el.n_q() {
-                let w = el.jxw[q];
-                for i in 0..6 {
-                    for j in 0..6 {
-                        let k =
-                            w * (el.dn[q][i][0] * el.dn[q][j][0] + el.dn[q][i][1] * el.dn[q][j][1]);
-                        local[i * 15 + j] += k;
-                        local[(6 + i) * 15 + 6 + j] += k;
-                    }
-                    for p in 0..3 {
-                        let bx = -w * el.l[q][p] * el.dn[q][i][0];
-                        let by = -w * el.l[q][p] * el.dn[q][i][1];
-                        local[(12 + p) * 15 + i] += bx;
-                        local[i * 15 + 12 + p] += bx;
-                        local[(12 + p) * 15 + 6 + i] += by;
-                        local[(6 + i) * 15 + 12 + p] += by;
-                    }
-                }
-            }
-            a.add_local(scatter, e, &local);
-        }
-        // Dirichlet: every boundary velocity node fixed (walls, openings, interface).
-        let mut fixed = vec![false; a.n()];
-        for b in &mesh.boundary {
-            for &k in &b.nodes {
-                fixed[k] = true;
-                fixed[self.n + k] = true;
-            }
-        }
-        // Pin one pressure (enclosed flow).
-        fixed[2 * self.n] = true;
-        let mut rhs = vec![0.0; a.n()];
-        a.apply_dirichlet(&fixed, &vec![0.0; a.n()], &mut rhs);
-    }
-
-    fn signs(&self) -> Vec<i8> {
-        let mut s = vec![1i8; 2 * self.n + self.nv];
-        s[2 * self.n..].iter_mut().for_each(|v| *v = -1);
-        s
-    }
 }
 
 fn main() {
@@ -188,29 +94,36 @@ fn run(resolution: f64) {
         t_remesh.push(up.timings.remesh);
     }
 
-    // --- Stokes on the same (moved) mesh ---
-    let stokes = Stokes::new(&mesh);
-    let mut a = CscMatrix::zeros(stokes.pattern.clone());
-    let mut solver = SparseSolver::signed_ldlt(stokes.signs(), Parallelism::Sequential);
+    // --- Stokes on the same (moved) mesh, by the fluid solver ---
+    let mut fluid = fluid_solver::bench::seed_stokes_solver_on(mesh.clone(), iface.clone())
+        .expect("fluid solver");
+    let zero_velocity = vec![[0.0; 2]; mesh.nodes.len()];
+    let interface_velocity = vec![[0.0; 2]; iface.len()];
     let mut t_asm = Vec::new();
     let mut t_fac = Vec::new();
     let mut t_sol = Vec::new();
-    let mut rhs0 = vec![0.0; a.n()];
-    for (i, v) in rhs0.iter_mut().enumerate().take(2 * stokes.n) {
-        *v = ((i * 7919) % 13) as f64 - 6.0;
+    for r in 0..reps {
+        // A slightly different moved mesh each time, so the operator is refilled
+        // and refactorised as in a coupled run.
+        let eps = 1e-12 * (r + 1) as f64;
+        let moved: Vec<[f64; 2]> = coords.iter().map(|x| [x[0] + eps, x[1]]).collect();
+        let before = fluid.timings();
+        let t = Instant::now();
+        fluid
+            .set_mesh_motion(&moved, &zero_velocity)
+            .expect("fluid mesh motion");
+        fluid
+            .solve_flow(1e-4, &interface_velocity)
+            .expect("Stokes solve");
+        let total = t.elapsed().as_secs_f64();
+        let after = fluid.timings();
+        let fac = after.factorization - before.factorization;
+        let sol = after.solve - before.solve;
+        t_fac.push(fac);
+        t_sol.push(sol);
+        t_asm.push(total - fac - sol);
     }
-    for _ in 0..reps {
-        let t = Instant::now();
-        stokes.assemble(&mesh, &coords, &mut a);
-        t_asm.push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        solver.factorize(&a).expect("Stokes factorisation");
-        t_fac.push(t.elapsed().as_secs_f64());
-        let mut rhs = rhs0.clone();
-        let t = Instant::now();
-        solver.solve_in_place(&a, &mut rhs).expect("Stokes solve");
-        t_sol.push(t.elapsed().as_secs_f64());
-    }
+    let n_dofs = fluid.dofs().n_dofs();
     let (u, asm, fac, sol) = (
         median(t_update),
         median(t_asm),
@@ -238,8 +151,11 @@ fn run(resolution: f64) {
         1e3 * median(t_ext)
     );
     println!("| … of which quality watch | {:.2} |", 1e3 * median(t_qual));
-    println!("| Stokes assemble ({} dofs) | {:.2} |", a.n(), 1e3 * asm);
-    println!("| Stokes signed LDLᵀ factorise | {:.2} |", 1e3 * fac);
+    println!(
+        "| Stokes assemble + boundary data ({n_dofs} dofs) | {:.2} |",
+        1e3 * asm
+    );
+    println!("| Stokes refactorise (signed LDLᵀ) | {:.2} |", 1e3 * fac);
     println!("| Stokes solve (+ refinement) | {:.2} |", 1e3 * sol);
     println!("| Stokes total | {:.2} |", 1e3 * stokes_total);
     println!(
