@@ -553,7 +553,11 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
         meshes.fluid,
         iface.fluid_nodes.clone(),
         mparams,
-        Some(Box::new(KernelRemesher::new(sz))),
+        Some(Box::new(if scene.mesh.symmetric {
+            KernelRemesher::mirror_symmetric(sz)
+        } else {
+            KernelRemesher::new(sz)
+        })),
     )
     .map_err(|e| format!("mesh motion: {e}"))?;
     let sc = solid_config(scene);

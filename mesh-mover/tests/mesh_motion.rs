@@ -485,3 +485,68 @@ fn smooth_field_transfer_converges_at_third_order() {
     );
     assert!(rate > 2.5, "observed rate {rate:.2}, expected ≈ 3");
 }
+
+/// A θ0 = 90° scene is mirror-symmetric about the channel centre line; a remesh with
+/// `KernelRemesher::mirror_symmetric` must give a mirror-symmetric fluid mesh (every
+/// node has a twin at (x, 2y_c − y)), so it does not seed the DEP instability of
+/// such scenes (DESIGN.md §7), while the plain remesher generally does not. The
+/// interface nodes stay bit-exact in both cases (the mover checks it).
+#[test]
+fn mirror_symmetric_remesh_keeps_the_mesh_symmetric() {
+    let channel = common::seed_channel();
+    let m = fem_kernel::meshgen::channel::mesh_channel_with_particle(
+        &channel,
+        Some(&common::seed_capsule(90.0)),
+        &common::seed_sizing(),
+        true,
+    )
+    .unwrap();
+    let iface = m.interface.fluid_nodes.clone();
+    // A symmetric deformation: the capsule bends into a "C" (x shift ∝ y²).
+    let pos: Vec<[f64; 2]> = iface
+        .iter()
+        .map(|&k| {
+            let x = m.fluid.nodes[k];
+            [x[0] + 0.5e-6 * (x[1] / 6e-6).powi(2), x[1]]
+        })
+        .collect();
+    let asymmetry = |mesh: &fem_kernel::mesh::TriMesh| -> usize {
+        // Nodes without a mirror twin (1e-12 m), found by sorting the mirrored set.
+        let key = |p: [f64; 2]| ((p[0] * 1e12).round() as i64, (p[1] * 1e12).round() as i64);
+        let mut set: Vec<(i64, i64)> = mesh.nodes.iter().map(|&p| key(p)).collect();
+        set.sort_unstable();
+        mesh.nodes
+            .iter()
+            .filter(|p| set.binary_search(&key([p[0], -p[1]])).is_err())
+            .count()
+    };
+    for (symmetric, expect_symmetric) in [(true, true), (false, false)] {
+        let remesher = if symmetric {
+            KernelRemesher::mirror_symmetric(common::seed_sizing())
+        } else {
+            KernelRemesher::new(common::seed_sizing())
+        };
+        let mut motion = MeshMotion::new(
+            m.fluid.clone(),
+            iface.clone(),
+            MeshMotionParams::default(),
+            Some(Box::new(remesher)),
+        )
+        .unwrap();
+        let up = motion.update_and_remesh(&pos, 1e-4).unwrap();
+        let report = up.remeshed.expect("a forced remesh");
+        let unmatched = asymmetry(&report.mesh);
+        eprintln!(
+            "symmetric remesher {symmetric}: {unmatched} of {} nodes without a mirror twin",
+            report.mesh.nodes.len()
+        );
+        if expect_symmetric {
+            assert_eq!(unmatched, 0, "mirrored remesh is not symmetric");
+        } else {
+            assert!(
+                unmatched > 0,
+                "plain remesh happened to be symmetric: test proves nothing"
+            );
+        }
+    }
+}
