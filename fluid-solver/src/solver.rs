@@ -1046,7 +1046,6 @@ impl FluidSolver {
 
     /// Interface forces from the current solution (SI).
     fn interface_forces(&self) -> Result<InterfaceForces, FluidError> {
-        let n_if = self.interface_nodes.len();
         let fs = self.params.force_scale();
         let mut r = vec![0.0; self.dofs.n_dofs()];
         self.a_full.mul_vec(&self.solution, &mut r);
@@ -1060,19 +1059,7 @@ impl FluidSolver {
                 ]
             })
             .collect();
-        let electric = match (&self.potential, self.effects.dep, self.interface_part) {
-            (Some(p), true, Some(part)) => maxwell_nodal_forces(
-                &self.mesh,
-                &self.coords,
-                &p.phi,
-                part,
-                &self.interface_slot,
-                n_if,
-                self.params.permittivity,
-                self.params.length_scale,
-            ),
-            _ => vec![[0.0; 2]; n_if],
-        };
+        let electric = self.maxwell_forces();
         check_finite("hydrodynamic interface force", &hydrodynamic)?;
         check_finite("electric interface force", &electric)?;
         Ok(InterfaceForces {
@@ -1086,12 +1073,11 @@ impl FluidSolver {
         })
     }
 
-    /// Maxwell-stress nodal forces on the interface (N/m per node, interface order),
-    /// solving the potential first if needed; zeros when `dep` is off.
-    pub fn electric_interface_forces(&mut self) -> Result<Vec<[f64; 2]>, FluidError> {
-        self.solve_potential()?;
+    /// Maxwell-stress nodal forces from the current potential (N/m per node,
+    /// interface order); zeros when `dep` is off or there is no potential.
+    fn maxwell_forces(&self) -> Vec<[f64; 2]> {
         let n_if = self.interface_nodes.len();
-        let f = match (&self.potential, self.effects.dep, self.interface_part) {
+        match (&self.potential, self.effects.dep, self.interface_part) {
             (Some(p), true, Some(part)) => maxwell_nodal_forces(
                 &self.mesh,
                 &self.coords,
@@ -1103,7 +1089,14 @@ impl FluidSolver {
                 self.params.length_scale,
             ),
             _ => vec![[0.0; 2]; n_if],
-        };
+        }
+    }
+
+    /// Maxwell-stress nodal forces on the interface (N/m per node, interface order),
+    /// solving the potential first if needed; zeros when `dep` is off.
+    pub fn electric_interface_forces(&mut self) -> Result<Vec<[f64; 2]>, FluidError> {
+        self.solve_potential()?;
+        let f = self.maxwell_forces();
         check_finite("electric interface force", &f)?;
         Ok(f)
     }
