@@ -316,18 +316,27 @@ fn guarded(f: impl FnOnce() -> Option<Reply>) -> Option<Reply> {
     }
 }
 
+/// The serve loop shared by both participant kinds: answer each request with
+/// `dispatch` (a panic becomes an error reply) until it returns `None` (`Shutdown`).
+fn serve_with(
+    transport: &mut dyn Transport<Reply, Request>,
+    mut dispatch: impl FnMut(Request) -> Option<Reply>,
+) -> Result<(), CouplingError> {
+    loop {
+        let req = transport.recv()?;
+        match guarded(|| dispatch(req)) {
+            Some(reply) => transport.send(reply)?,
+            None => return Ok(()),
+        }
+    }
+}
+
 /// Serves a fluid participant over a transport until `Shutdown` (or the peer disappears).
 pub fn serve_fluid<P: FluidParticipant + ?Sized>(
     p: &mut P,
     transport: &mut dyn Transport<Reply, Request>,
 ) -> Result<(), CouplingError> {
-    loop {
-        let req = transport.recv()?;
-        match guarded(|| dispatch_fluid(p, req)) {
-            Some(reply) => transport.send(reply)?,
-            None => return Ok(()),
-        }
-    }
+    serve_with(transport, |req| dispatch_fluid(p, req))
 }
 
 /// Serves a solid participant over a transport until `Shutdown`.
@@ -335,13 +344,7 @@ pub fn serve_solid<P: SolidParticipant + ?Sized>(
     p: &mut P,
     transport: &mut dyn Transport<Reply, Request>,
 ) -> Result<(), CouplingError> {
-    loop {
-        let req = transport.recv()?;
-        match guarded(|| dispatch_solid(p, req)) {
-            Some(reply) => transport.send(reply)?,
-            None => return Ok(()),
-        }
-    }
+    serve_with(transport, |req| dispatch_solid(p, req))
 }
 
 /// Connects to a coupler listening on `addr` and serves a fluid participant (helper for a
