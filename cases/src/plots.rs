@@ -129,6 +129,53 @@ pub fn curves_picture(
     c.save_png(path)
 }
 
+/// Colour every pixel inside the axes by `value` at its centre (light grey where it is
+/// `None` or not finite, e.g. inside the particle); returns the colour scale, the largest
+/// |value| (1 if all are zero). `signed`: diverging map about zero, else `0..max`.
+fn paint_field(
+    c: &mut Canvas,
+    ax: &Axes,
+    value: &dyn Fn([f64; 2]) -> Option<f64>,
+    map: ColourMap,
+    signed: bool,
+) -> f64 {
+    let um = 1e6;
+    let (l, t, r, b) = (
+        ax.px[0] as usize,
+        ax.px[1] as usize,
+        ax.px[2] as usize,
+        ax.px[3] as usize,
+    );
+    let mut vals = vec![f64::NAN; (r - l) * (b - t)];
+    let mut vmax: f64 = 0.0;
+    for py in t..b {
+        for px in l..r {
+            let d = ax.to_data([px as f64 + 0.5, py as f64 + 0.5]);
+            if let Some(v) = value([d[0] / um, d[1] / um]) {
+                if v.is_finite() {
+                    vals[(py - t) * (r - l) + (px - l)] = v;
+                    vmax = vmax.max(v.abs());
+                }
+            }
+        }
+    }
+    let scale = if vmax > 0.0 { vmax } else { 1.0 };
+    for py in t..b {
+        for px in l..r {
+            let v = vals[(py - t) * (r - l) + (px - l)];
+            let col = if v.is_nan() {
+                LIGHT_GREY
+            } else if signed {
+                map.at(0.5 + 0.5 * v / scale)
+            } else {
+                map.at(v / scale)
+            };
+            c.set(px as i64, py as i64, col);
+        }
+    }
+    scale
+}
+
 /// Draws the flow field: u_x colour map (diverging, symmetric about 0) over the window
 /// `[x0, x1] × [y0, y1]` (m), streamlines of the velocity, the particle filled grey.
 /// `velocity(x)` gives the fluid velocity (m/s) at a point, `None` outside the fluid.
@@ -149,38 +196,8 @@ pub fn flow_field_picture(
         window[3] * um,
     ];
     let ax = Axes::new_equal(&c, data);
-    // Sample u_x per pixel.
-    let (l, t, r, b) = (
-        ax.px[0] as usize,
-        ax.px[1] as usize,
-        ax.px[2] as usize,
-        ax.px[3] as usize,
-    );
-    let mut ux = vec![f64::NAN; (r - l) * (b - t)];
-    let mut umax: f64 = 0.0;
-    for py in t..b {
-        for px in l..r {
-            let d = ax.to_data([px as f64 + 0.5, py as f64 + 0.5]);
-            if let Some(v) = velocity([d[0] / um, d[1] / um]) {
-                if v[0].is_finite() {
-                    ux[(py - t) * (r - l) + (px - l)] = v[0];
-                    umax = umax.max(v[0].abs());
-                }
-            }
-        }
-    }
-    let scale = if umax > 0.0 { umax } else { 1.0 };
-    for py in t..b {
-        for px in l..r {
-            let v = ux[(py - t) * (r - l) + (px - l)];
-            let col = if v.is_nan() {
-                LIGHT_GREY
-            } else {
-                map.at(0.5 + 0.5 * v / scale)
-            };
-            c.set(px as i64, py as i64, col);
-        }
-    }
+    // u_x per pixel, diverging colours about zero.
+    let scale = paint_field(&mut c, &ax, &|x| velocity(x).map(|v| v[0]), map, true);
     // Streamlines: RK2 in both directions from a grid of seeds, step ~ 1 % of the window width.
     let h_len = 0.006 * (window[1] - window[0]);
     let seeds_x = 14;
@@ -336,40 +353,7 @@ pub fn scalar_field_picture(
         window[3] * um,
     ];
     let ax = Axes::new_equal(&c, data);
-    let (l, t, r, b) = (
-        ax.px[0] as usize,
-        ax.px[1] as usize,
-        ax.px[2] as usize,
-        ax.px[3] as usize,
-    );
-    let mut vals = vec![f64::NAN; (r - l) * (b - t)];
-    let mut vmax: f64 = 0.0;
-    for py in t..b {
-        for px in l..r {
-            let d = ax.to_data([px as f64 + 0.5, py as f64 + 0.5]);
-            if let Some(v) = value([d[0] / um, d[1] / um]) {
-                if v.is_finite() {
-                    vals[(py - t) * (r - l) + (px - l)] = v;
-                    vmax = vmax.max(v);
-                }
-            }
-        }
-    }
-    let scale = if vmax > 0.0 { vmax } else { 1.0 };
-    for py in t..b {
-        for px in l..r {
-            let v = vals[(py - t) * (r - l) + (px - l)];
-            c.set(
-                px as i64,
-                py as i64,
-                if v.is_nan() {
-                    LIGHT_GREY
-                } else {
-                    map.at(v / scale)
-                },
-            );
-        }
-    }
+    let scale = paint_field(&mut c, &ax, value, map, false);
     let pp: Vec<[f64; 2]> = particle
         .iter()
         .map(|p| ax.to_px([p[0] * um, p[1] * um]))
