@@ -39,6 +39,7 @@ pub mod error;
 pub mod mirror;
 pub mod planar;
 pub mod structured;
+pub mod turek_hron;
 
 pub use channel::{
     mesh_channel_with_particle, mesh_fluid_around_interface, mesh_fluid_around_interface_symmetric,
@@ -46,6 +47,7 @@ pub use channel::{
     FLUID_PARTS,
 };
 pub use error::MeshError;
+pub use turek_hron::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
 pub use planar::{
     mesh_planar_domain, DiscreteLoop, PlanarDomain, PlanarMesh, RefineOptions, SizeField,
     UniformSize,
