@@ -105,6 +105,7 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymmetricOrdering,
@@ -574,7 +575,19 @@ impl SparseSolver {
                         }
                         _ => SymmetricOrdering::Amd,
                     },
-                    CholeskySymbolicParams::default(),
+                    CholeskySymbolicParams {
+                        supernodal_flop_ratio_threshold: match self.kind {
+                            // SPD: supernodal is faster on every P2 matrix measured
+                            // (potential, n = 9980: numeric 14.4 → 8.0 ms).
+                            SolverKind::Cholesky => SupernodalThreshold::FORCE_SUPERNODAL,
+                            // Sign-regularised LDLᵀ: keep faer's choice; forcing
+                            // supernodal on the 6.4k-dof mixed solid tangent halved
+                            // its numeric time but made the refined solve miss the
+                            // accuracy check more often (55 LU fallbacks in 5 windows).
+                            _ => SupernodalThreshold::AUTO,
+                        },
+                        ..Default::default()
+                    },
                 )
                 .map_err(|e| {
                     LinearSolveError::NotFactorizable(format!("symbolic Cholesky failed: {e:?}"))
