@@ -6,7 +6,9 @@
 //! - [`participant`]: the participant traits and the time-window protocol
 //!   (begin window / save state, restore between iterations, accept, failure);
 //! - [`scheme`]: the coupling schemes (serial-implicit, parallel-implicit, explicit), the
-//!   per-window driver [`scheme::Coupler`], diagnostics and checkpoints;
+//!   interface condition of the solid (Dirichlet–Neumann, or Robin–Neumann with a lumped
+//!   interface damping, [`scheme::InterfaceCondition`]), the per-window driver
+//!   [`scheme::Coupler`], diagnostics and checkpoints;
 //! - [`acceleration`]: constant relaxation, Aitken, IQN-ILS, IQN-IMVJ and a rigid-mode
 //!   coarse-space correction, separate from the schemes;
 //! - [`transport`]: participants on their own threads (crossbeam channels) or in another OS
@@ -69,7 +71,7 @@ pub use error::CouplingError;
 pub use layout::{BlockKind, BlockLayout, ConvergenceCriterion, DataBlock, RelativeTo};
 pub use participant::{FluidParticipant, InterfaceMotion, ParticipantError, SolidParticipant};
 pub use scheme::{
-    Coupler, CouplerCheckpoint, CouplingConfig, GeometryCoupling, InterfaceState, SchemeKind,
-    StageSeconds, WindowReport,
+    lumped_interface_lengths, Coupler, CouplerCheckpoint, CouplingConfig, GeometryCoupling,
+    InterfaceCondition, InterfaceDamping, InterfaceState, SchemeKind, StageSeconds, WindowReport,
 };
 pub use transport::ParticipantLink;

@@ -124,4 +124,35 @@ pub trait SolidParticipant: Send {
     ) -> Result<InterfaceMotion, ParticipantError>;
     /// The window converged: push histories and advance.
     fn accept_window(&mut self) -> Result<(), ParticipantError>;
+    /// Robin–Neumann coupling ([`crate::InterfaceCondition::RobinNeumann`]): sets the lumped
+    /// interface damping `α` (N s/m per unit depth, one value per flat interface entry,
+    /// ≥ 0) that later [`SolidParticipant::solve_robin`] calls apply. Called by the coupler at
+    /// construction and when the interface condition changes. Default: not supported.
+    fn set_interface_damping(&mut self, _damping: &[f64]) -> Result<(), ParticipantError> {
+        Err(ParticipantError(
+            "this solid participant does not support the Robin–Neumann interface condition \
+             (no `set_interface_damping`); use interface_condition = dirichlet_neumann"
+                .into(),
+        ))
+    }
+    /// Robin–Neumann solve: like [`SolidParticipant::solve`], but the interface condition is
+    /// `σₛn + α vₛ = f + α v_k`: the solid adds the implicit damping force `−α vₛ` of its own
+    /// end-of-window interface velocity (with its time integrator's `∂vₛ/∂w` in the tangent)
+    /// and the given Robin force `robin_forces = α v_k` (N/m, flat; `v_k` the velocity of the
+    /// current displacement iterate, from [`SolidParticipant::interface_velocity`]). At the
+    /// coupling fixed point `vₛ = v_k` and the two terms cancel: the converged solution is the
+    /// Dirichlet–Neumann one. Neither term enters the load history of the time integrator.
+    /// Default: not supported.
+    fn solve_robin(
+        &mut self,
+        _dt: f64,
+        _interface_forces: &[f64],
+        _robin_forces: &[f64],
+    ) -> Result<InterfaceMotion, ParticipantError> {
+        Err(ParticipantError(
+            "this solid participant does not support the Robin–Neumann interface condition \
+             (no `solve_robin`); use interface_condition = dirichlet_neumann"
+                .into(),
+        ))
+    }
 }

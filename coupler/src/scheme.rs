@@ -50,6 +50,121 @@ pub enum GeometryCoupling {
     Lagged,
 }
 
+/// The interface condition the solid solves with (the fluid always takes the interface
+/// velocity: Dirichlet).
+///
+/// - **Dirichlet–Neumann**: the solid takes the fluid's nodal forces `f`. For a free-floating
+///   particle the plain iteration's gain on the rigid modes is ≈ dt·R/M ≫ 1 (R the fluid's
+///   resistance, M the particle mass), and on long-wave bending modes ≈ μ/(G dt): every
+///   acceleration has to learn those unstable modes first.
+/// - **Robin–Neumann**: the solid solves `σₛn + α vₛ = f(d_k) + α v_k` with a lumped interface
+///   damping `α` (N s/m per interface entry) and `v_k` the velocity of the current
+///   displacement iterate. At the fixed point `vₛ = v_k`, so the converged solution is the
+///   Dirichlet–Neumann one (same fixed point, to the coupling tolerance). With the fluid's
+///   forces `f = f₀ − R v`, the plain iteration matrix becomes ≈ `(A + α')⁻¹(α' − R')`
+///   (A the solid's operator, primes: scaled by the integrator's ∂v/∂w): small on every mode
+///   whose resistance per area is close to α₀, and below 1 in magnitude wherever
+///   `α > R/2` (so erring high on α₀ is safe, too low is not).
+///
+/// preCICE has no such option: its coupling schemes exchange data only, and a Robin condition
+/// there has to be built into the solver adapters. Here the coupler sends the damping vector
+/// once ([`crate::SolidParticipant::set_interface_damping`]) and the Robin force `α v_k` with
+/// every solid solve ([`crate::SolidParticipant::solve_robin`]); it works with every scheme and
+/// acceleration, threaded or over TCP.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum InterfaceCondition {
+    /// Solid takes the fluid forces (the classical scheme, preCICE's).
+    #[default]
+    DirichletNeumann,
+    /// Solid takes a Robin condition with the given interface damping.
+    RobinNeumann {
+        /// The lumped damping α.
+        damping: InterfaceDamping,
+    },
+}
+
+/// Interface damping of the Robin–Neumann condition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum InterfaceDamping {
+    /// A damping per unit interface area α₀ (Pa s/m); the damping of node k is
+    /// α₀ × its lumped length ([`lumped_interface_lengths`] of the reference coordinates),
+    /// the same for both components.
+    PerArea(f64),
+    /// Explicit damping per flat interface entry (N s/m per unit depth, ≥ 0).
+    Nodal(Vec<f64>),
+}
+
+/// Lumped length (m) of every interface node of a polyline `[x0, y0, x1, y1, ...]`: half the
+/// distance to each neighbour. The polyline is closed (the particle boundary, contract order)
+/// when its last and first nodes are within twice the largest neighbour spacing of each
+/// other, else open (end nodes get half their one segment).
+pub fn lumped_interface_lengths(coords: &[f64]) -> Vec<f64> {
+    let n = coords.len() / 2;
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let p = |k: usize| [coords[2 * k], coords[2 * k + 1]];
+    let dist = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let seg: Vec<f64> = (0..n - 1).map(|k| dist(p(k), p(k + 1))).collect();
+    let max_seg = seg.iter().cloned().fold(0.0, f64::max);
+    let closing = dist(p(n - 1), p(0));
+    let closed = n > 2 && closing <= 2.0 * max_seg;
+    let mut l = vec![0.0; n];
+    for (k, s) in seg.iter().enumerate() {
+        l[k] += 0.5 * s;
+        l[k + 1] += 0.5 * s;
+    }
+    if closed {
+        l[n - 1] += 0.5 * closing;
+        l[0] += 0.5 * closing;
+    }
+    l
+}
+
+impl InterfaceCondition {
+    /// The damping vector (N s/m per flat entry) for interface reference coordinates
+    /// `coords` (m, flat), or `None` for Dirichlet–Neumann. Errors name the field and the fix.
+    pub fn damping_vector(&self, coords: &[f64]) -> Result<Option<Vec<f64>>, CouplingError> {
+        match self {
+            InterfaceCondition::DirichletNeumann => Ok(None),
+            InterfaceCondition::RobinNeumann { damping } => {
+                let v = match damping {
+                    InterfaceDamping::PerArea(a0) => {
+                        if !(a0.is_finite() && *a0 > 0.0) {
+                            return Err(CouplingError::Config(format!(
+                                "Robin–Neumann damping per area α₀ = {a0} Pa s/m must be positive and \
+                                 finite (≈ μ/a, the fluid's resistance per area of the particle's low modes)"
+                            )));
+                        }
+                        lumped_interface_lengths(coords)
+                            .iter()
+                            .flat_map(|l| [a0 * l, a0 * l])
+                            .collect::<Vec<f64>>()
+                    }
+                    InterfaceDamping::Nodal(v) => {
+                        if v.len() != coords.len() {
+                            return Err(CouplingError::Config(format!(
+                                "Robin–Neumann nodal damping has {} entries, expected {} (one per flat \
+                                 interface entry)",
+                                v.len(),
+                                coords.len()
+                            )));
+                        }
+                        if let Some(k) = v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+                            return Err(CouplingError::Config(format!(
+                                "Robin–Neumann nodal damping entry {k} = {} must be finite and ≥ 0 (N s/m)",
+                                v[k]
+                            )));
+                        }
+                        v.clone()
+                    }
+                };
+                Ok(Some(v))
+            }
+        }
+    }
+}
+
 /// Coupling parameters.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CouplingConfig {
@@ -77,6 +192,9 @@ pub struct CouplingConfig {
     pub extrapolation_order: usize,
     /// Geometry coupling.
     pub geometry: GeometryCoupling,
+    /// Interface condition of the solid (default Dirichlet–Neumann).
+    #[serde(default)]
+    pub interface_condition: InterfaceCondition,
 }
 
 impl Default for CouplingConfig {
@@ -93,6 +211,7 @@ impl Default for CouplingConfig {
             repeatability_probe: false,
             extrapolation_order: 1,
             geometry: GeometryCoupling::Implicit,
+            interface_condition: InterfaceCondition::DirichletNeumann,
         }
     }
 }
@@ -258,6 +377,8 @@ pub struct Coupler {
     history: VecDeque<(f64, InterfaceState)>,
     running_max: Vec<f64>,
     last_report: Option<WindowReport>,
+    /// Robin–Neumann interface damping (N s/m per flat entry), `None` for Dirichlet–Neumann.
+    damping: Option<Vec<f64>>,
 }
 
 fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool), CouplingError> {
@@ -278,6 +399,32 @@ fn expect_forces(r: Reply, who: &str) -> Result<(Vec<f64>, f64, f64, f64, bool),
         other => Err(CouplingError::Transport(format!(
             "{who}: expected forces, got {other:?}"
         ))),
+    }
+}
+
+fn send_damping(solid: &mut ParticipantLink, damping: &[f64]) -> Result<(), CouplingError> {
+    match solid.call(Request::SetInterfaceDamping {
+        damping: damping.to_vec(),
+    }) {
+        Ok(_) => Ok(()),
+        Err(CouplingError::Participant { message, .. }) => Err(CouplingError::Config(format!(
+            "interface_condition = Robin–Neumann: the solid participant refused the interface \
+             damping: {message}"
+        ))),
+        Err(e) => Err(e),
+    }
+}
+
+/// The solid's request of one iteration: plain forces (Dirichlet–Neumann) or forces plus the
+/// Robin force `α v_k` (Robin–Neumann).
+fn solid_request(dt: f64, forces: Vec<f64>, damping: Option<&[f64]>, velocity: &[f64]) -> Request {
+    match damping {
+        None => Request::SolidIteration { dt, forces },
+        Some(alpha) => Request::SolidRobinIteration {
+            dt,
+            forces,
+            robin_forces: alpha.iter().zip(velocity).map(|(a, v)| a * v).collect(),
+        },
     }
 }
 
@@ -364,10 +511,15 @@ impl Coupler {
             SchemeKind::ParallelImplicit => BlockLayout::new(vec![d, f]),
             _ => BlockLayout::new(vec![d]),
         };
+        let damping = config.interface_condition.damping_vector(&coords)?;
+        if let Some(d) = &damping {
+            send_damping(&mut solid, d)?;
+        }
         acceleration.initialize(&layout);
         let mut history = VecDeque::new();
         history.push_back((0.0, InterfaceState::zeros(ns)));
         Ok(Self {
+            damping,
             config,
             fluid,
             solid,
@@ -624,6 +776,12 @@ impl Coupler {
                     Ok(v) => v,
                     Err(e) => return Err(self.fail_window(e)),
                 };
+                let damping = self.damping.as_deref();
+                let iterate_velocity = if damping.is_some() {
+                    velocity.clone()
+                } else {
+                    Vec::new()
+                };
                 let fluid_req = Request::FluidIteration {
                     dt,
                     move_mesh: move_each_iteration,
@@ -634,10 +792,12 @@ impl Coupler {
                     if parallel {
                         // Jacobi: both at once.
                         self.fluid.post(fluid_req)?;
-                        self.solid.post(Request::SolidIteration {
+                        self.solid.post(solid_request(
                             dt,
-                            forces: x[n..].to_vec(),
-                        })?;
+                            x[n..].to_vec(),
+                            damping,
+                            &iterate_velocity,
+                        ))?;
                         let fr = self.fluid.collect();
                         let sr = self.solid.collect();
                         let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
@@ -666,11 +826,12 @@ impl Coupler {
                                 ),
                             });
                         }
-                        let (motion, s) =
-                            expect_motion(self.solid.call(Request::SolidIteration {
-                                dt,
-                                forces: forces.clone(),
-                            })?)?;
+                        let (motion, s) = expect_motion(self.solid.call(solid_request(
+                            dt,
+                            forces.clone(),
+                            damping,
+                            &iterate_velocity,
+                        ))?)?;
                         report.seconds.solid += s;
                         Ok((forces, motion))
                     }
@@ -839,6 +1000,27 @@ impl Coupler {
             residual_norms: last_norms,
         };
         Err(self.fail_window(e))
+    }
+
+    /// Changes the interface condition for the following windows (sends the damping to the
+    /// solid for Robin–Neumann). The accelerations' history is kept: call
+    /// [`Coupler::replace_acceleration`] too when comparing schemes from the same state.
+    pub fn set_interface_condition(
+        &mut self,
+        condition: InterfaceCondition,
+    ) -> Result<(), CouplingError> {
+        let damping = condition.damping_vector(&self.reference_coords)?;
+        if let Some(d) = &damping {
+            send_damping(&mut self.solid, d)?;
+        }
+        self.damping = damping;
+        self.config.interface_condition = condition;
+        Ok(())
+    }
+
+    /// The Robin–Neumann damping vector in use (N s/m per flat interface entry), if any.
+    pub fn interface_damping(&self) -> Option<&[f64]> {
+        self.damping.as_deref()
     }
 
     /// Changes the iteration cap (e.g. before retrying a failed window).

@@ -276,6 +276,45 @@ impl FreeFloatingModel {
         (w, v)
     }
 
+    /// Solid BDF1 step with the Robin–Neumann interface condition: the diagonal interface
+    /// damping `damping` (N s/m per entry) acting on the solid's own velocity
+    /// `v = (w − w_n)/dt`, plus the Robin force `robin` (N/m):
+    /// `(M/dt² + K + D/dt) w = f + robin + D w_n/dt + M (v_n/dt + w_n/dt²)`; returns (w, v).
+    pub fn solid_step_robin(
+        &self,
+        dt: f64,
+        forces: &[f64],
+        robin: &[f64],
+        damping: &[f64],
+        w_n: &[f64],
+        v_n: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let dim = self.dim();
+        let m = self.node_mass;
+        let mut a = vec![0.0; dim * dim];
+        for (phi, k) in self.basis.iter().zip(&self.stiffness) {
+            for p in 0..dim {
+                for q in 0..dim {
+                    a[p * dim + q] += k * phi[p] * phi[q];
+                }
+            }
+        }
+        for p in 0..dim {
+            a[p * dim + p] += m / (dt * dt) + damping[p] / dt;
+        }
+        let mut w: Vec<f64> = (0..dim)
+            .map(|i| {
+                forces[i]
+                    + robin[i]
+                    + damping[i] * w_n[i] / dt
+                    + m * (v_n[i] / dt + w_n[i] / (dt * dt))
+            })
+            .collect();
+        dense_solve(&mut a, &mut w, dim);
+        let v: Vec<f64> = w.iter().zip(w_n).map(|(a, b)| (a - b) / dt).collect();
+        (w, v)
+    }
+
     /// The monolithic (exactly coupled) BDF1 step, for verification:
     /// `(M/dt² + K + C/dt) w = C (u_slip + w_n/dt) + M (v_n/dt + w_n/dt²)`.
     pub fn monolithic_step(&self, dt: f64, w_n: &[f64], v_n: &[f64]) -> Vec<f64> {
@@ -400,6 +439,8 @@ pub struct SyntheticSolid {
     w_n: Vec<f64>,
     v_n: Vec<f64>,
     last: Option<(Vec<f64>, Vec<f64>)>,
+    /// Robin–Neumann interface damping, N s/m per entry (empty: not set).
+    damping: Vec<f64>,
 }
 
 impl SyntheticSolid {
@@ -411,6 +452,7 @@ impl SyntheticSolid {
             w_n: vec![0.0; d],
             v_n: vec![0.0; d],
             last: None,
+            damping: Vec::new(),
         }
     }
 }
@@ -449,6 +491,47 @@ impl SolidParticipant for SyntheticSolid {
             )));
         }
         let (w, v) = self.model.solid_step(dt, forces, &self.w_n, &self.v_n);
+        self.last = Some((w.clone(), v.clone()));
+        Ok(InterfaceMotion {
+            displacement: w,
+            velocity: v,
+        })
+    }
+    fn set_interface_damping(&mut self, damping: &[f64]) -> Result<(), ParticipantError> {
+        if damping.len() != self.model.dim() {
+            return Err(ParticipantError(format!(
+                "interface damping has {} entries, expected {}",
+                damping.len(),
+                self.model.dim()
+            )));
+        }
+        self.damping = damping.to_vec();
+        Ok(())
+    }
+    fn solve_robin(
+        &mut self,
+        dt: f64,
+        forces: &[f64],
+        robin_forces: &[f64],
+    ) -> Result<InterfaceMotion, ParticipantError> {
+        let d = self.model.dim();
+        if forces.len() != d || robin_forces.len() != d || self.damping.len() != d {
+            return Err(ParticipantError(format!(
+                "Robin solve: forces {}, Robin forces {}, damping {} entries, expected {d} each \
+                 (set_interface_damping first)",
+                forces.len(),
+                robin_forces.len(),
+                self.damping.len()
+            )));
+        }
+        let (w, v) = self.model.solid_step_robin(
+            dt,
+            forces,
+            robin_forces,
+            &self.damping,
+            &self.w_n,
+            &self.v_n,
+        );
         self.last = Some((w.clone(), v.clone()));
         Ok(InterfaceMotion {
             displacement: w,

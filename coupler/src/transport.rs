@@ -44,6 +44,15 @@ pub enum Request {
     AcceptWindow,
     /// Stop serving.
     Shutdown,
+    /// Solid only (Robin–Neumann): the lumped interface damping α, N s/m per flat entry.
+    SetInterfaceDamping { damping: Vec<f64> },
+    /// Solid only (Robin–Neumann): solve with interface forces (N/m) and the Robin force
+    /// `α v_k` (N/m), see [`crate::SolidParticipant::solve_robin`].
+    SolidRobinIteration {
+        dt: f64,
+        forces: Vec<f64>,
+        robin_forces: Vec<f64>,
+    },
 }
 
 /// A participant's reply.
@@ -254,7 +263,10 @@ pub fn dispatch_fluid<P: FluidParticipant + ?Sized>(p: &mut P, request: Request)
                 Err(e) => failed(format!("flow solve: {e}")),
             }
         }
-        Request::SolidIteration { .. } | Request::SolidVelocity { .. } => {
+        Request::SolidIteration { .. }
+        | Request::SolidVelocity { .. }
+        | Request::SetInterfaceDamping { .. }
+        | Request::SolidRobinIteration { .. } => {
             failed("a solid request was sent to the fluid participant")
         }
         Request::Shutdown => return None,
@@ -285,6 +297,18 @@ pub fn dispatch_solid<P: SolidParticipant + ?Sized>(p: &mut P, request: Request)
             },
             Err(e) => failed(e),
         },
+        Request::SolidRobinIteration {
+            dt,
+            forces,
+            robin_forces,
+        } => match p.solve_robin(dt, &forces, &robin_forces) {
+            Ok(motion) => Reply::Motion {
+                motion,
+                seconds: t0.elapsed().as_secs_f64(),
+            },
+            Err(e) => failed(e),
+        },
+        Request::SetInterfaceDamping { damping } => done(p.set_interface_damping(&damping), t0),
         Request::SolidVelocity { dt, displacement } => {
             match p.interface_velocity(dt, &displacement) {
                 Ok(velocity) => Reply::Velocity { velocity },
