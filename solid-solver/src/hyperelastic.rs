@@ -103,6 +103,8 @@ struct HeldFactors {
     /// factors of the same integrator and step length.
     c_mass: f64,
     af: f64,
+    /// Version of the interface damping in the tangent (`None`: undamped tangent).
+    damping: Option<u64>,
 }
 
 /// How one assembly pass weights its terms.
@@ -157,6 +159,10 @@ pub struct HyperelasticSolid {
     /// for the predictor of the next step's first solve.
     last_increment: Option<(f64, Vec<f64>, Vec<f64>)>,
     stats: StepStats,
+    /// Robin–Neumann interface damping: (u dof, α / S (s, nondimensional)) per interface dof.
+    damping: Vec<(usize, f64)>,
+    /// Bumped whenever `damping` changes (held factors remember which one they contain).
+    damping_version: u64,
 }
 
 fn cfg(msg: impl Into<String>) -> SolidError {
@@ -333,6 +339,8 @@ impl HyperelasticSolid {
             trial_is_guess: false,
             last_increment: None,
             stats: StepStats::default(),
+            damping: Vec::new(),
+            damping_version: 0,
             mesh,
             config,
         };
@@ -664,7 +672,7 @@ impl HyperelasticSolid {
     fn factor_and_solve(
         &mut self,
         rhs: &mut [f64],
-        tangent: Option<(f64, f64)>,
+        tangent: Option<(f64, f64, Option<u64>)>,
     ) -> Result<(), SolidError> {
         self.factors = None;
         let zeros = vec![0.0; self.n_dof];
@@ -722,10 +730,11 @@ impl HyperelasticSolid {
         if rhs.iter().any(|v| !v.is_finite()) {
             return Err(SolidError::NonFinite("Newton increment".into()));
         }
-        self.factors = tangent.map(|(c_mass, af)| HeldFactors {
+        self.factors = tangent.map(|(c_mass, af, damping)| HeldFactors {
             lu: use_lu,
             c_mass,
             af,
+            damping,
         });
         Ok(())
     }
@@ -733,11 +742,11 @@ impl HyperelasticSolid {
     /// A chord (modified-Newton) solve with the held factors of an earlier tangent of
     /// the same integrator and step (`c_mass`, `af`). `Ok(false)` when there are none or
     /// the solve is not usable (then `rhs` is unspecified and a fresh tangent is needed).
-    fn chord_solve(&mut self, rhs: &mut [f64], c_mass: f64, af: f64) -> bool {
+    fn chord_solve(&mut self, rhs: &mut [f64], c_mass: f64, af: f64, damping: Option<u64>) -> bool {
         let Some(h) = self.factors else {
             return false;
         };
-        if h.c_mass != c_mass || h.af != af {
+        if h.c_mass != c_mass || h.af != af || h.damping != damping {
             return false;
         }
         for (v, &f) in rhs.iter_mut().zip(&self.fixed) {
@@ -812,8 +821,15 @@ impl HyperelasticSolid {
     }
 
     /// Newton solve of one step from the accepted state with external load `ext_new`
-    /// (nondimensional), result in `self.trial`.
-    fn newton_step(&mut self, dt: f64, ext_new: Vec<f64>) -> Result<(), SolidError> {
+    /// (nondimensional), result in `self.trial`. With `robin` (nondimensional Robin force per
+    /// u dof), the interface damping term `α v(u) − f_R` is added to the residual at the end
+    /// of the step and `α ∂v/∂u` to the tangent.
+    fn newton_step(
+        &mut self,
+        dt: f64,
+        ext_new: Vec<f64>,
+        robin: Option<&[f64]>,
+    ) -> Result<(), SolidError> {
         self.stats = StepStats::default();
         if self.integrator.is_some() && self.accepted.initial {
             // The load at t_n of an initial state is unknown to the solver (the
@@ -859,6 +875,13 @@ impl HyperelasticSolid {
                 .collect()
         };
         let c_mass = if dynamic { (1.0 - am) * c_newmark } else { 0.0 };
+        // Robin–Neumann: ∂v/∂u of the end-of-step velocity (Newmark γ/(β dt), else 1/dt).
+        let dv_du = if dynamic {
+            gamma / (beta * dt)
+        } else {
+            1.0 / dt
+        };
+        let damping_key = robin.map(|_| self.damping_version);
         let ext_norm = ext_alpha.iter().map(|v| v * v).sum::<f64>().sqrt();
         let settings = self.config.newton;
 
@@ -889,6 +912,22 @@ impl HyperelasticSolid {
             );
             for i in 0..this.n_u {
                 r[i] -= ext_alpha[i];
+            }
+            if let Some(fr) = robin {
+                for j in 0..this.damping.len() {
+                    let (d, alpha) = this.damping[j];
+                    let v = if dynamic {
+                        let a1 =
+                            c_newmark * (u[d] - u_n[d] - dt * v_n[d]) - (0.5 / beta - 1.0) * a_n[d];
+                        v_n[d] + dt * ((1.0 - gamma) * a_n[d] + gamma * a1)
+                    } else {
+                        (u[d] - u_n[d]) / dt
+                    };
+                    r[d] += alpha * v - fr[d];
+                    if want_matrix {
+                        this.matrix.add(d, d, alpha * dv_du);
+                    }
+                }
             }
             this.stats.assembly_seconds += t0.elapsed().as_secs_f64();
             (r, min_j)
@@ -934,7 +973,7 @@ impl HyperelasticSolid {
             }
             if chord_allowed && chord_steps < 3 * settings.max_iterations.max(1) {
                 let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
-                if self.chord_solve(&mut delta, c_mass, af) {
+                if self.chord_solve(&mut delta, c_mass, af, damping_key) {
                     let ut: Vec<f64> = (0..self.n_u).map(|i| u[i] + delta[i]).collect();
                     let pt: Vec<f64> = (0..p.len()).map(|i| p[i] + delta[self.n_u + i]).collect();
                     let (rt, mj) = eval(self, &ut, &pt, false);
@@ -977,7 +1016,7 @@ impl HyperelasticSolid {
             let (r_here, _) = eval(self, &u, &p, true);
             debug_assert_eq!(r_here.len(), r.len());
             let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
-            self.factor_and_solve(&mut delta, Some((c_mass, af)))?;
+            self.factor_and_solve(&mut delta, Some((c_mass, af, damping_key)))?;
             it += 1;
             chord_allowed = !chord_disabled;
             chord_fresh = true;
@@ -1070,12 +1109,53 @@ impl HyperelasticSolid {
         Ok(())
     }
 
+    /// `solve_step` with or without the Robin terms (nondimensional Robin force per u dof).
+    fn solve_impl(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+        robin: Option<Vec<f64>>,
+    ) -> Result<InterfaceMotion, SolidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(cfg(format!(
+                "dt: the time step must be positive and finite (s), got {dt}"
+            )));
+        }
+        let ext = self.external_load(interface_forces)?;
+        if let Err(e) = self.newton_step(dt, ext.clone(), robin.as_deref()) {
+            let warm = self.trial_is_guess;
+            self.trial_is_guess = false;
+            if !warm {
+                return Err(e);
+            }
+            // The warm start (the previous coupling iterate) can be a far, strongly
+            // deformed state left by a wild coupling iterate, where Newton stalls on an
+            // indefinite tangent; the accepted-state predictor is then the better start.
+            info!(error = %e, "solid: Newton from the previous iterate failed, retrying from the predictor");
+            self.factors = None;
+            self.newton_step(dt, ext, robin.as_deref())?;
+        }
+        let l = self.length_scale;
+        Ok(InterfaceMotion {
+            displacement: self
+                .interface_nodes
+                .iter()
+                .map(|&k| [l * self.trial.u[2 * k], l * self.trial.u[2 * k + 1]])
+                .collect(),
+            velocity: self
+                .interface_nodes
+                .iter()
+                .map(|&k| [l * self.trial.v[2 * k], l * self.trial.v[2 * k + 1]])
+                .collect(),
+        })
+    }
+
     /// Equilibrium under the dead loads times `load_factor` and the given interface
     /// forces (N/m), ignoring inertia; the result is accepted. For supported bodies.
     pub fn solve_static(&mut self, interface_forces: &[[f64; 2]]) -> Result<(), SolidError> {
         let saved = self.integrator.take();
         let ext = self.external_load(interface_forces);
-        let res = ext.and_then(|ext| self.newton_step(1.0, ext));
+        let res = ext.and_then(|ext| self.newton_step(1.0, ext, None));
         self.integrator = saved;
         res?;
         self.trial.v.iter_mut().for_each(|v| *v = 0.0);
@@ -1251,38 +1331,53 @@ impl SolidParticipant for HyperelasticSolid {
         dt: f64,
         interface_forces: &[[f64; 2]],
     ) -> Result<InterfaceMotion, SolidError> {
-        if !(dt.is_finite() && dt > 0.0) {
+        self.solve_impl(dt, interface_forces, None)
+    }
+    fn set_interface_damping(&mut self, damping: &[[f64; 2]]) -> Result<(), SolidError> {
+        crate::participant::check_damping(damping, self.interface_nodes.len())?;
+        let inv_s = 1.0 / self.stress_scale;
+        let new: Vec<(usize, f64)> = self
+            .interface_nodes
+            .iter()
+            .zip(damping)
+            .flat_map(|(&k, a)| [(2 * k, a[0] * inv_s), (2 * k + 1, a[1] * inv_s)])
+            .collect();
+        if new != self.damping {
+            self.damping = new;
+            self.damping_version += 1;
+        }
+        Ok(())
+    }
+    fn solve_step_robin(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+        robin_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError> {
+        if robin_forces.len() != self.interface_nodes.len() {
             return Err(cfg(format!(
-                "dt: the time step must be positive and finite (s), got {dt}"
+                "robin_forces: expected {} entries (one per interface node), got {}",
+                self.interface_nodes.len(),
+                robin_forces.len()
             )));
         }
-        let ext = self.external_load(interface_forces)?;
-        if let Err(e) = self.newton_step(dt, ext.clone()) {
-            let warm = self.trial_is_guess;
-            self.trial_is_guess = false;
-            if !warm {
-                return Err(e);
-            }
-            // The warm start (the previous coupling iterate) can be a far, strongly
-            // deformed state left by a wild coupling iterate, where Newton stalls on an
-            // indefinite tangent; the accepted-state predictor is then the better start.
-            info!(error = %e, "solid: Newton from the previous iterate failed, retrying from the predictor");
-            self.factors = None;
-            self.newton_step(dt, ext)?;
+        if self.damping.is_empty() && !self.interface_nodes.is_empty() {
+            return Err(cfg(
+                "robin_forces: the interface damping is not set; call set_interface_damping first",
+            ));
         }
-        let l = self.length_scale;
-        Ok(InterfaceMotion {
-            displacement: self
-                .interface_nodes
-                .iter()
-                .map(|&k| [l * self.trial.u[2 * k], l * self.trial.u[2 * k + 1]])
-                .collect(),
-            velocity: self
-                .interface_nodes
-                .iter()
-                .map(|&k| [l * self.trial.v[2 * k], l * self.trial.v[2 * k + 1]])
-                .collect(),
-        })
+        let scale = 1.0 / (self.stress_scale * self.length_scale);
+        let mut fr = vec![0.0; self.n_u];
+        for (&k, f) in self.interface_nodes.iter().zip(robin_forces) {
+            if !(f[0].is_finite() && f[1].is_finite()) {
+                return Err(SolidError::NonFinite(format!(
+                    "Robin force at solid node {k}"
+                )));
+            }
+            fr[2 * k] += f[0] * scale;
+            fr[2 * k + 1] += f[1] * scale;
+        }
+        self.solve_impl(dt, interface_forces, Some(fr))
     }
     fn accept_step(&mut self) {
         let dt = self.trial.time - self.accepted.time;

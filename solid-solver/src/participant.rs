@@ -51,6 +51,26 @@ pub struct InterfaceMotion {
     pub velocity: Vec<[f64; 2]>,
 }
 
+/// Checks a damping vector for [`SolidParticipant::set_interface_damping`].
+pub(crate) fn check_damping(damping: &[[f64; 2]], n_interface: usize) -> Result<(), SolidError> {
+    if damping.len() != n_interface {
+        return Err(SolidError::Config(format!(
+            "interface damping: expected {n_interface} entries (one per interface node), got {}",
+            damping.len()
+        )));
+    }
+    if let Some(k) = damping
+        .iter()
+        .position(|a| !(a[0].is_finite() && a[1].is_finite() && a[0] >= 0.0 && a[1] >= 0.0))
+    {
+        return Err(SolidError::Config(format!(
+            "interface damping at interface node {k} = {:?} must be finite and ≥ 0 (N s/m)",
+            damping[k]
+        )));
+    }
+    Ok(())
+}
+
 /// A particle model behind the coupler (neo-Hookean, SVK, linear, rigid).
 ///
 /// Lifecycle of one time window: `save_state()`, then per coupling iteration
@@ -76,6 +96,36 @@ pub trait SolidParticipant: Send {
         dt: f64,
         interface_forces: &[[f64; 2]],
     ) -> Result<InterfaceMotion, SolidError>;
+    /// Robin–Neumann coupling: the lumped interface damping `α` (N s/m per unit depth, per
+    /// interface node and component, interface order, ≥ 0) that
+    /// [`SolidParticipant::solve_step_robin`] applies. Default: not supported (error).
+    fn set_interface_damping(&mut self, _damping: &[[f64; 2]]) -> Result<(), SolidError> {
+        Err(SolidError::Config(format!(
+            "interface_condition: the {} model does not support the Robin–Neumann interface \
+             condition; use dirichlet_neumann",
+            self.model_name()
+        )))
+    }
+    /// Like [`SolidParticipant::solve_step`], with the Robin interface condition
+    /// `σₛn + α vₛ = f + f_R`: the implicit damping force `−α vₛ` of the solid's own
+    /// end-of-window interface velocity (its time integrator's `∂vₛ/∂w` in the tangent) and
+    /// the Robin force `robin_forces` (N/m per interface node, `= α v_k` from the coupler) are
+    /// added at the end of the step. Neither enters the load history (generalised-α `f_n`)
+    /// nor the initial acceleration, so when the coupling converges (`vₛ = v_k`) the step is
+    /// exactly the Dirichlet–Neumann one. Requires [`SolidParticipant::set_interface_damping`].
+    /// Default: not supported (error).
+    fn solve_step_robin(
+        &mut self,
+        _dt: f64,
+        _interface_forces: &[[f64; 2]],
+        _robin_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError> {
+        Err(SolidError::Config(format!(
+            "interface_condition: the {} model does not support the Robin–Neumann interface \
+             condition; use dirichlet_neumann",
+            self.model_name()
+        )))
+    }
     /// Make the last `solve_step` result the accepted state.
     fn accept_step(&mut self);
     /// Time (s) of the accepted state.

@@ -43,6 +43,9 @@ pub struct RigidBody {
     saved: RigidState,
     started: bool,
     saved_started: bool,
+    /// Robin–Neumann interface damping α (N s/m per unit depth) per interface node and
+    /// component (empty: not set).
+    damping: Vec<[f64; 2]>,
 }
 
 impl RigidBody {
@@ -128,6 +131,7 @@ impl RigidBody {
             saved: RigidState::default(),
             started: false,
             saved_started: false,
+            damping: Vec::new(),
         })
     }
 
@@ -144,6 +148,132 @@ impl RigidBody {
     /// Rotation angle θ (rad, counter-clockwise) of the current state.
     pub fn angle(&self) -> f64 {
         self.trial.q[2]
+    }
+
+    /// Resultant and the two torque sums `(F_x, F_y, Σ d×f, Σ d·f)` of interface nodal
+    /// forces about the reference centroid (torque at θ: `cos θ Σ d×f − sin θ Σ d·f`).
+    fn force_sums(&self, forces: &[[f64; 2]], what: &str) -> Result<[f64; 4], SolidError> {
+        let mut s = [0.0; 4];
+        for (&k, f) in self.interface_nodes.iter().zip(forces) {
+            if !(f[0].is_finite() && f[1].is_finite()) {
+                return Err(SolidError::NonFinite(format!("{what} at node {k}")));
+            }
+            let x = self.mesh.nodes[k];
+            let d = [x[0] - self.centroid_ref[0], x[1] - self.centroid_ref[1]];
+            s[0] += f[0];
+            s[1] += f[1];
+            s[2] += d[0] * f[1] - d[1] * f[0];
+            s[3] += d[0] * f[0] + d[1] * f[1];
+        }
+        Ok(s)
+    }
+
+    /// The interface damping reduced to the rigid modes at rotation θ: `C = Tᵀ diag(α) T`
+    /// with `T` the map from `[v_x, v_y, ω]` to the interface nodal velocities
+    /// `(v_x − ω r_y, v_y + ω r_x)`, `r = R(θ)(X_k − X_c)` (units N s/m, N s, N s m).
+    fn rigid_damping(&self, theta: f64) -> [[f64; 3]; 3] {
+        let (sn, cs) = theta.sin_cos();
+        let mut c = [[0.0; 3]; 3];
+        for (&k, a) in self.interface_nodes.iter().zip(&self.damping) {
+            let x = self.mesh.nodes[k];
+            let d = [x[0] - self.centroid_ref[0], x[1] - self.centroid_ref[1]];
+            let r = [cs * d[0] - sn * d[1], sn * d[0] + cs * d[1]];
+            // rows of T for this node: x: [1, 0, −r_y], y: [0, 1, r_x]
+            let tx = [1.0, 0.0, -r[1]];
+            let ty = [0.0, 1.0, r[0]];
+            for i in 0..3 {
+                for j in 0..3 {
+                    c[i][j] += a[0] * tx[i] * tx[j] + a[1] * ty[i] * ty[j];
+                }
+            }
+        }
+        c
+    }
+
+    /// The step with the Robin terms: unknown `q_{n+1}` (3), residual
+    /// `(1−α_m) M a_{n+1} + α_m M a_n − (1−α_f) F(θ_{n+1}) − α_f F_n − F_R(θ_{n+1}) + C(θ_{n+1}) v_{n+1}`
+    /// with the Newmark kinematics; Newton with the exact Jacobian in x, y (the residual is
+    /// affine in them) and a finite-difference column in θ.
+    fn solve_robin_state(
+        &self,
+        dt: f64,
+        f: [f64; 4],
+        fr: [f64; 4],
+    ) -> Result<RigidState, SolidError> {
+        let (am, af, beta, gamma) = self.coeffs;
+        let n = self.accepted;
+        let m = [self.mass, self.mass, self.inertia];
+        let torque = |s: &[f64; 4], th: f64| th.cos() * s[2] - th.sin() * s[3];
+        let base: [f64; 3] =
+            std::array::from_fn(|i| n.q[i] + dt * n.v[i] + dt * dt * (0.5 - beta) * n.a[i]);
+        let kin = |q: &[f64; 3]| -> ([f64; 3], [f64; 3]) {
+            let a: [f64; 3] = std::array::from_fn(|i| (q[i] - base[i]) / (beta * dt * dt));
+            let v: [f64; 3] =
+                std::array::from_fn(|i| n.v[i] + dt * ((1.0 - gamma) * n.a[i] + gamma * a[i]));
+            (a, v)
+        };
+        let residual = |q: &[f64; 3]| -> [f64; 3] {
+            let (a, v) = kin(q);
+            let c = self.rigid_damping(q[2]);
+            let fe = [f[0], f[1], torque(&f, q[2])];
+            let fre = [fr[0], fr[1], torque(&fr, q[2])];
+            std::array::from_fn(|i| {
+                (1.0 - am) * m[i] * a[i] + am * m[i] * n.a[i]
+                    - (1.0 - af) * fe[i]
+                    - af * n.force[i]
+                    - fre[i]
+                    + c[i][0] * v[0]
+                    + c[i][1] * v[1]
+                    + c[i][2] * v[2]
+            })
+        };
+        let lg = (self.inertia / self.mass).sqrt();
+        let mut q: [f64; 3] = std::array::from_fn(|i| base[i] + dt * dt * beta * n.a[i]);
+        for it in 0..50 {
+            let g = residual(&q);
+            let c = self.rigid_damping(q[2]);
+            let mut jac = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..2 {
+                    jac[i][j] = c[i][j] * gamma / (beta * dt);
+                }
+                jac[i][i] += (1.0 - am) * m[i] / (beta * dt * dt);
+            }
+            let h = 1e-7 * (1.0 + q[2].abs());
+            let mut qh = q;
+            qh[2] += h;
+            let gh = residual(&qh);
+            for i in 0..3 {
+                jac[i][2] = (gh[i] - g[i]) / h;
+            }
+            let step = solve3(jac, [-g[0], -g[1], -g[2]]).ok_or_else(|| {
+                SolidError::LinearSolve("singular rigid-body Robin Jacobian".into())
+            })?;
+            for i in 0..3 {
+                q[i] += step[i];
+            }
+            let size = ((step[0] / lg).powi(2) + (step[1] / lg).powi(2) + step[2].powi(2)).sqrt();
+            if !size.is_finite() {
+                break;
+            }
+            if size <= 1e-13 * (1.0 + (q[0].abs() + q[1].abs()) / lg + q[2].abs()) {
+                debug!(iterations = it + 1, "rigid body Robin step solved");
+                let (a, v) = kin(&q);
+                let mut st = n;
+                st.time = n.time + dt;
+                st.q = q;
+                st.a = a;
+                st.v = v;
+                st.force = [f[0], f[1], torque(&f, q[2])];
+                return Ok(st);
+            }
+        }
+        Err(SolidError::NotConverged {
+            iterations: 50,
+            residual: f64::NAN,
+            message: "rigid-body Robin step (3×3 Newton); reduce dt or the interface damping"
+                .into(),
+        })
     }
 
     fn place(&self, st: &RigidState, x_ref: [f64; 2]) -> ([f64; 2], [f64; 2]) {
@@ -281,6 +411,59 @@ impl SolidParticipant for RigidBody {
             velocity,
         })
     }
+    fn set_interface_damping(&mut self, damping: &[[f64; 2]]) -> Result<(), SolidError> {
+        crate::participant::check_damping(damping, self.interface_nodes.len())?;
+        self.damping = damping.to_vec();
+        Ok(())
+    }
+    fn solve_step_robin(
+        &mut self,
+        dt: f64,
+        interface_forces: &[[f64; 2]],
+        robin_forces: &[[f64; 2]],
+    ) -> Result<InterfaceMotion, SolidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SolidError::Config(format!(
+                "dt: the time step must be positive and finite (s), got {dt}"
+            )));
+        }
+        let ni = self.interface_nodes.len();
+        if interface_forces.len() != ni || robin_forces.len() != ni {
+            return Err(SolidError::Config(format!(
+                "interface_forces / robin_forces: expected {ni} entries each, got {} and {}",
+                interface_forces.len(),
+                robin_forces.len()
+            )));
+        }
+        if self.damping.len() != ni {
+            return Err(SolidError::Config(
+                "robin_forces: the interface damping is not set; call set_interface_damping first"
+                    .into(),
+            ));
+        }
+        let mut f = self.force_sums(interface_forces, "interface force")?;
+        f[0] += self.mass * self.gravity[0];
+        f[1] += self.mass * self.gravity[1];
+        let fr = self.force_sums(robin_forces, "Robin force")?;
+        if !self.started {
+            // As in `solve_step`: the initial state's force is the first step's fluid force
+            // (the Robin terms are not part of the load history).
+            let t0 = f[2] * self.accepted.q[2].cos() - f[3] * self.accepted.q[2].sin();
+            self.accepted.force = [f[0], f[1], t0];
+            self.accepted.a = [f[0] / self.mass, f[1] / self.mass, t0 / self.inertia];
+        }
+        let st = self.solve_robin_state(dt, f, fr)?;
+        self.trial = st;
+        let (displacement, velocity) = self
+            .interface_nodes
+            .iter()
+            .map(|&k| self.place(&st, self.mesh.nodes[k]))
+            .unzip();
+        Ok(InterfaceMotion {
+            displacement,
+            velocity,
+        })
+    }
     fn accept_step(&mut self) {
         self.accepted = self.trial;
         self.started = true;
@@ -325,4 +508,29 @@ impl SolidParticipant for RigidBody {
         }
         th
     }
+}
+
+/// Solves a 3×3 system by Gaussian elimination with partial pivoting (`None` if singular).
+fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
+    for k in 0..3 {
+        let p = (k..3).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
+        if !(a[p][k].abs() > 0.0) {
+            return None;
+        }
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..3 {
+            let f = a[i][k] / a[k][k];
+            for j in k..3 {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = [0.0; 3];
+    for k in (0..3).rev() {
+        let s: f64 = (k + 1..3).map(|j| a[k][j] * x[j]).sum();
+        x[k] = (b[k] - s) / a[k][k];
+    }
+    Some(x)
 }
