@@ -123,6 +123,24 @@ pub enum Command {
         #[arg(long)]
         end: Option<f64>,
     },
+    /// Turek–Hron FSI benchmark: fsi1 (steady, compared with the paper), fsi2 or fsi3
+    /// (periodic: series.csv, mean ± amplitude and frequency of u_y(A)).
+    Benchmark {
+        /// fsi1, fsi2 or fsi3.
+        case: String,
+        /// Output folder (fsi1.csv or series.csv); none: print only.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// End time, s (fsi2/fsi3; default 15 / 10).
+        #[arg(long)]
+        end: Option<f64>,
+        /// Mesh resolution (default 1.5: flag 30 × 4 cells).
+        #[arg(long)]
+        resolution: Option<f64>,
+        /// Time step, s (fsi2/fsi3; default 0.01 / 0.005).
+        #[arg(long)]
+        dt: Option<f64>,
+    },
 }
 
 fn init_tracing(verbose: u8) {
@@ -286,6 +304,13 @@ pub fn main() -> i32 {
             };
             crate::bench::bench(s, end)
         }
+        Command::Benchmark {
+            case,
+            out,
+            end,
+            resolution,
+            dt,
+        } => crate::turek_hron::benchmark_command(&case, out.as_deref(), end, resolution, dt),
     }
 }
 

@@ -28,6 +28,7 @@ pub mod scene;
 pub mod shape;
 pub mod study;
 pub mod sweep;
+pub mod turek_hron;
 pub mod vtu;
 
 /// Testing aid: `EKFSI_STOP_AFTER_CHECKPOINTS=n` makes `ekfsi run` stop right after its n-th

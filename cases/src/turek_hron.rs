@@ -1,0 +1,1108 @@
+//! The Turek–Hron FSI benchmark (Turek & Hron 2006): a St. Venant–Kirchhoff flag behind a
+//! rigid cylinder in a channel flow, coupled through the project's coupler (serial-implicit,
+//! IQN-ILS) with harmonic-extension mesh motion — the whole partitioned chain on a
+//! problem with published numbers.
+//!
+//! Geometry and meshes: [`fem_kernel::meshgen::turek_hron`]. Physics (SI):
+//!
+//! | case | Ū (m/s) | Re = ŪD/ν | ρ_s (kg/m³) | μ_s (Pa) | ν_s | reference (paper, Tables 7/12) |
+//! |---|---|---|---|---|---|---|
+//! | FSI1 | 0.2 | 20 | 1000 | 0.5e6 | 0.4 | steady: u(A) = (0.0227e-3, 0.8209e-3) m, drag 14.295, lift 0.7638 N/m |
+//! | FSI2 | 1.0 | 100 | 10000 | 0.5e6 | 0.4 | u_y(A) = 1.23e-3 ± 80.6e-3 m at 2.0 Hz |
+//! | FSI3 | 2.0 | 200 | 1000 | 2.0e6 | 0.4 | u_y(A) = 1.48e-3 ± 34.38e-3 m at 5.3 Hz, drag 457.3 ± 22.66, lift 2.22 ± 149.78 |
+//!
+//! Fluid ρ_f = 1000 kg/m³, ν_f = 1e-3 m²/s (μ = 1 Pa s), D = 0.1 m; inflow
+//! `ū(0, y) = 1.5 Ū y(H − y)/(H/2)²`, for the unsteady cases ramped up smoothly as in the
+//! paper, `ū(t) = ū (1 − cos(πt/2))/2` for `t < 2 s`; outlet "normal flow, zero normal
+//! traction"; no slip on the walls and the cylinder. No gravity on the flag.
+//!
+//! Drag and lift are the forces of the fluid on the WHOLE body (cylinder + flag), as in the
+//! paper. Both come from the fluid solver's variationally consistent residual forces: the
+//! solver sees ONE interface part, the flag faces (in the coupler's interface order, first)
+//! followed by the cylinder arc (at rest), so the cylinder's force is the same residual
+//! evaluation as the flag's; only the flag's forces go to the solid.
+//!
+//! FSI1 is steady; it is solved as ONE coupled window of a steady problem: steady
+//! Navier–Stokes on the mesh moved to the current flag shape, quasi-static SVK solid,
+//! serial-implicit fixed point on the flag displacement accelerated by IQN-ILS. A
+//! pseudo-transient run would need ~10³ physical windows to settle the flag's slowly damped
+//! oscillation; the steady coupled solve needs one window of a few coupling iterations and
+//! gives the fixed point exactly (up to the coupling tolerance).
+//!
+//! FSI2/FSI3: fluid BDF2 on the moving mesh (ALE, mesh velocity BDF2 of the node positions),
+//! solid Newmark average acceleration (or generalised-α), implicit geometry coupling.
+//!
+//! Deviation from [`crate::fsi`]: the mesh motion here is the bare
+//! [`HarmonicExtension`] (every outer boundary node fixed, no window, no remeshing), as the
+//! benchmark asks, and the fluid's interface has the extra cylinder nodes.
+
+use crate::output;
+use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
+use coupler::{
+    ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind,
+    SolidParticipant as CouplerSolid,
+};
+use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
+use fluid_solver::{
+    FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver,
+    FluidSolverOptions, InflowProfile, InterfaceForces,
+};
+use mesh_mover::{
+    ExtensionBoundary, ExtensionParams, HarmonicExtension, MeshVelocityScheme, PositionHistory,
+};
+use solid_solver::{
+    HyperelasticSolid, MaterialModel, NewtonSettings, SolidConfig, SolidParticipant, Support,
+    TimeIntegration,
+};
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+fn perr(e: impl std::fmt::Display) -> ParticipantError {
+    ParticipantError(e.to_string())
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
+    flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+fn flat(v: &[[f64; 2]]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p[0], p[1]]).collect()
+}
+
+/// Which benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TurekHronCase {
+    /// Steady, Re = 20.
+    Fsi1,
+    /// Periodic, Re = 100, heavy flag.
+    Fsi2,
+    /// Periodic, Re = 200.
+    Fsi3,
+}
+
+/// Published reference values (Turek & Hron 2006).
+pub mod reference {
+    /// FSI1 u(A) (m).
+    pub const FSI1_DISPLACEMENT_A: [f64; 2] = [0.0227e-3, 0.8209e-3];
+    /// FSI1 drag on cylinder + flag (N/m).
+    pub const FSI1_DRAG: f64 = 14.295;
+    /// FSI1 lift on cylinder + flag (N/m).
+    pub const FSI1_LIFT: f64 = 0.7638;
+    /// FSI3 u_y(A): mean, amplitude (m), frequency (Hz).
+    pub const FSI3_UY_A: (f64, f64, f64) = (1.48e-3, 34.38e-3, 5.3);
+    /// FSI3 u_x(A): mean, amplitude (m), frequency (Hz).
+    pub const FSI3_UX_A: (f64, f64, f64) = (-2.69e-3, 2.53e-3, 10.9);
+    /// FSI3 drag: mean, amplitude (N/m), frequency (Hz).
+    pub const FSI3_DRAG: (f64, f64, f64) = (457.3, 22.66, 10.9);
+    /// FSI3 lift: mean, amplitude (N/m), frequency (Hz).
+    pub const FSI3_LIFT: (f64, f64, f64) = (2.22, 149.78, 5.3);
+    /// FSI2 u_y(A): mean, amplitude (m), frequency (Hz).
+    pub const FSI2_UY_A: (f64, f64, f64) = (1.23e-3, 80.6e-3, 2.0);
+}
+
+impl TurekHronCase {
+    /// Parse "fsi1", "fsi2", "fsi3" (case-insensitive).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "fsi1" => Ok(TurekHronCase::Fsi1),
+            "fsi2" => Ok(TurekHronCase::Fsi2),
+            "fsi3" => Ok(TurekHronCase::Fsi3),
+            other => Err(format!(
+                "benchmark case '{other}' is unknown: use fsi1, fsi2 or fsi3"
+            )),
+        }
+    }
+
+    /// Mean inflow velocity Ū (m/s).
+    pub fn mean_inflow(self) -> f64 {
+        match self {
+            TurekHronCase::Fsi1 => 0.2,
+            TurekHronCase::Fsi2 => 1.0,
+            TurekHronCase::Fsi3 => 2.0,
+        }
+    }
+
+    /// Solid density ρ_s (kg/m³).
+    pub fn solid_density(self) -> f64 {
+        match self {
+            TurekHronCase::Fsi2 => 10_000.0,
+            _ => 1000.0,
+        }
+    }
+
+    /// Solid shear modulus μ_s (Pa).
+    pub fn solid_shear_modulus(self) -> f64 {
+        match self {
+            TurekHronCase::Fsi3 => 2.0e6,
+            _ => 0.5e6,
+        }
+    }
+
+    /// Steady case?
+    pub fn is_steady(self) -> bool {
+        self == TurekHronCase::Fsi1
+    }
+}
+
+/// Fluid density ρ_f (kg/m³).
+pub const FLUID_DENSITY: f64 = 1000.0;
+/// Fluid dynamic viscosity μ_f = ρ_f ν_f (Pa s), ν_f = 1e-3 m²/s.
+pub const FLUID_VISCOSITY: f64 = 1.0;
+/// Solid Poisson ratio ν_s.
+pub const SOLID_POISSON: f64 = 0.4;
+
+/// Knobs of a benchmark run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TurekHronOptions {
+    /// The case.
+    pub case: TurekHronCase,
+    /// Mesh resolution (see [`TurekHronSizing::from_resolution`]).
+    pub resolution: f64,
+    /// Time step (s); ignored for FSI1.
+    pub dt: f64,
+    /// End time (s); ignored for FSI1.
+    pub end_time: f64,
+    /// Inflow ramp duration (s): `ū (1 − cos(π t/T))/2` for `t < T` (paper: 2 s). 0: none.
+    pub ramp_time: f64,
+    /// Coupling tolerance: displacement residual relative to the window increment.
+    pub coupling_tolerance: f64,
+    /// Cap on coupling iterations per window.
+    pub max_coupling_iterations: usize,
+    /// Solid time integration of the unsteady cases.
+    pub solid_integrator: TimeIntegration,
+}
+
+impl TurekHronOptions {
+    /// Defaults of a case: resolution 1.5; FSI1 tolerance 1e-8 (one window); FSI2/3
+    /// dt = 5 ms (FSI2: 10 ms), end 10 s (FSI2: 15 s), tolerance 1e-3, Newmark.
+    pub fn new(case: TurekHronCase) -> Self {
+        TurekHronOptions {
+            case,
+            resolution: 1.5,
+            dt: if case == TurekHronCase::Fsi2 {
+                0.01
+            } else {
+                0.005
+            },
+            end_time: if case == TurekHronCase::Fsi2 {
+                15.0
+            } else {
+                10.0
+            },
+            ramp_time: if case.is_steady() { 0.0 } else { 2.0 },
+            coupling_tolerance: if case.is_steady() { 1e-8 } else { 1e-3 },
+            max_coupling_iterations: if case.is_steady() { 100 } else { 60 },
+            solid_integrator: TimeIntegration::NewmarkAverageAcceleration,
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v}: must be finite and > 0"))
+            }
+        };
+        pos("resolution", self.resolution)?;
+        pos("coupling_tolerance", self.coupling_tolerance)?;
+        if !self.case.is_steady() {
+            pos("dt (s)", self.dt)?;
+            pos("end_time (s)", self.end_time)?;
+        }
+        if !(self.ramp_time.is_finite() && self.ramp_time >= 0.0) {
+            return Err(format!(
+                "ramp_time = {} s: must be finite and ≥ 0",
+                self.ramp_time
+            ));
+        }
+        if self.max_coupling_iterations == 0 {
+            return Err("max_coupling_iterations = 0: give at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Inflow ramp factor at time `t` (s): `(1 − cos(π t/T))/2` for `t < T`, else 1.
+pub fn ramp_factor(t: f64, ramp_time: f64) -> f64 {
+    if ramp_time > 0.0 && t < ramp_time {
+        0.5 * (1.0 - (std::f64::consts::PI * t / ramp_time).cos())
+    } else {
+        1.0
+    }
+}
+
+/// Fluid side: solver, harmonic extension, position history.
+pub struct TurekHronFluid {
+    /// The fluid solver (its interface: flag nodes, then cylinder nodes).
+    pub solver: FluidSolver,
+    extension: HarmonicExtension,
+    history: PositionHistory,
+    reference_coords: Vec<[f64; 2]>,
+    /// Flag interface nodes (= coupler interface length / 2).
+    n_flag: usize,
+    steady: bool,
+    candidate: Option<Vec<[f64; 2]>>,
+    /// Forces of the last flow solve (all body nodes), SI.
+    pub last_forces: Option<InterfaceForces>,
+    displacement_buffer: Vec<[f64; 2]>,
+    /// Step (s) of the window in progress (for the position history).
+    window_dt: f64,
+}
+
+impl TurekHronFluid {
+    fn move_to(&mut self, dt: f64, flag_displacement: &[f64]) -> Result<(), ParticipantError> {
+        let n_body = self.solver.interface_nodes().len();
+        let mut d = vec![[0.0; 2]; n_body];
+        for (k, p) in pairs(flag_displacement).into_iter().enumerate() {
+            d[k] = p;
+        }
+        self.extension
+            .extend(&d, &mut self.displacement_buffer)
+            .map_err(|e| perr(format!("mesh motion: {e}")))?;
+        let coords: Vec<[f64; 2]> = self
+            .reference_coords
+            .iter()
+            .zip(&self.displacement_buffer)
+            .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
+            .collect();
+        let mut w = vec![[0.0; 2]; coords.len()];
+        if !self.steady {
+            self.history
+                .velocity(MeshVelocityScheme::Bdf2, &coords, dt, &mut w);
+        }
+        self.solver
+            .set_mesh_motion(&coords, &w)
+            .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
+        self.candidate = Some(coords);
+        Ok(())
+    }
+}
+
+/// Adapter: [`TurekHronFluid`] as the coupler's fluid participant.
+pub struct SharedTurekHronFluid(pub Arc<Mutex<TurekHronFluid>>);
+
+impl FluidParticipant for SharedTurekHronFluid {
+    fn interface_len(&self) -> usize {
+        2 * lock(&self.0).n_flag
+    }
+    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<(), ParticipantError> {
+        // History moves only on accept; the mesh is recomputed from the reference each time.
+        Ok(())
+    }
+    fn move_mesh(
+        &mut self,
+        dt: f64,
+        interface_displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError> {
+        lock(&self.0).move_to(dt, interface_displacement)?;
+        Ok(MeshMoveReport::default())
+    }
+    fn solve_flow(
+        &mut self,
+        dt: f64,
+        motion: &CouplerMotion,
+    ) -> Result<Vec<f64>, ParticipantError> {
+        let mut s = lock(&self.0);
+        let n_body = s.solver.interface_nodes().len();
+        let mut v = vec![[0.0; 2]; n_body];
+        let f = if s.steady {
+            s.solver
+                .solve_steady(&v)
+                .map_err(|e| perr(format!("steady flow: {e}")))?
+        } else {
+            for (k, p) in pairs(&motion.velocity).into_iter().enumerate() {
+                v[k] = p;
+            }
+            s.solver
+                .solve_flow(dt, &v)
+                .map_err(|e| perr(format!("flow: {e}")))?
+        };
+        let n_flag = s.n_flag;
+        let out = flat(&f.total()[..n_flag]);
+        if let Some(k) = out.iter().position(|x| !x.is_finite()) {
+            return Err(perr(format!(
+                "fluid interface force component {k} is not finite"
+            )));
+        }
+        s.last_forces = Some(f);
+        Ok(out)
+    }
+    fn accept_window(&mut self) -> Result<(), ParticipantError> {
+        let mut s = lock(&self.0);
+        s.solver.accept_step();
+        if let Some(c) = s.candidate.take() {
+            if !s.steady {
+                // dt of this window: the solver's BDF keeps its own; the history needs it too
+                let dt = s.window_dt;
+                s.history.push(c, dt);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Solid side: the SVK flag and the interface kinematics of its accepted state (flat; m,
+/// m/s, m/s²) for the coupler's `interface_velocity` (same pattern as [`crate::fsi`]).
+pub struct TurekHronSolid {
+    /// The flag.
+    pub model: HyperelasticSolid,
+    integrator: TimeIntegration,
+    w_n: Vec<f64>,
+    v_n: Vec<f64>,
+    a_n: Vec<f64>,
+    last: Option<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+impl TurekHronSolid {
+    fn beta_gamma(&self) -> Option<(f64, f64)> {
+        match self.integrator.coefficients() {
+            Ok(Some((_, _, beta, gamma))) => Some((beta, gamma)),
+            _ => None,
+        }
+    }
+
+    fn velocity_for(&self, dt: f64, w: &[f64]) -> Vec<f64> {
+        match self.beta_gamma() {
+            Some((b, g)) => (0..w.len())
+                .map(|i| {
+                    g / (b * dt) * (w[i] - self.w_n[i])
+                        + (1.0 - g / b) * self.v_n[i]
+                        + dt * (1.0 - g / (2.0 * b)) * self.a_n[i]
+                })
+                .collect(),
+            None => (0..w.len()).map(|i| (w[i] - self.w_n[i]) / dt).collect(),
+        }
+    }
+}
+
+/// Adapter: [`TurekHronSolid`] as the coupler's solid participant.
+pub struct SharedTurekHronSolid(pub Arc<Mutex<TurekHronSolid>>);
+
+impl CouplerSolid for SharedTurekHronSolid {
+    fn interface_len(&self) -> usize {
+        2 * lock(&self.0).model.interface_nodes().len()
+    }
+    fn reference_interface_coords(&self) -> Vec<f64> {
+        flat(&lock(&self.0).model.reference_interface_coords())
+    }
+    fn interface_velocity(
+        &self,
+        dt: f64,
+        interface_displacement: &[f64],
+    ) -> Result<Vec<f64>, ParticipantError> {
+        let s = lock(&self.0);
+        if interface_displacement.len() != s.w_n.len() {
+            return Err(perr(format!(
+                "interface_velocity: {} values, expected {}",
+                interface_displacement.len(),
+                s.w_n.len()
+            )));
+        }
+        Ok(s.velocity_for(dt, interface_displacement))
+    }
+    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
+        let mut s = lock(&self.0);
+        s.model.save_state();
+        s.last = None;
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<(), ParticipantError> {
+        lock(&self.0).model.restore_state();
+        Ok(())
+    }
+    fn solve(
+        &mut self,
+        dt: f64,
+        interface_forces: &[f64],
+    ) -> Result<CouplerMotion, ParticipantError> {
+        let mut s = lock(&self.0);
+        let m = s
+            .model
+            .solve_step(dt, &pairs(interface_forces))
+            .map_err(|e| perr(format!("solid: {e}")))?;
+        let (w, v) = (flat(&m.displacement), flat(&m.velocity));
+        if let Some((b, g)) = s.beta_gamma() {
+            let c = dt * (1.0 - g / (2.0 * b));
+            if c.abs() > 1e-14 * dt {
+                for i in 0..w.len() {
+                    s.a_n[i] =
+                        (v[i] - g / (b * dt) * (w[i] - s.w_n[i]) - (1.0 - g / b) * s.v_n[i]) / c;
+                }
+            }
+        }
+        s.last = Some((dt, w.clone(), v.clone()));
+        Ok(CouplerMotion {
+            displacement: w,
+            velocity: v,
+        })
+    }
+    fn accept_window(&mut self) -> Result<(), ParticipantError> {
+        let mut s = lock(&self.0);
+        s.model.accept_step();
+        if let Some((dt, w, v)) = s.last.take() {
+            if let Some((b, _)) = s.beta_gamma() {
+                for i in 0..w.len() {
+                    s.a_n[i] = (w[i] - s.w_n[i] - dt * s.v_n[i]) / (b * dt * dt)
+                        - (1.0 / (2.0 * b) - 1.0) * s.a_n[i];
+                }
+            }
+            s.w_n = w;
+            s.v_n = v;
+        }
+        Ok(())
+    }
+}
+
+/// One sample of a run (SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TurekHronSample {
+    /// Time (s); 0 for the steady FSI1 solve.
+    pub time: f64,
+    /// Displacement of point A (m).
+    pub displacement_a: [f64; 2],
+    /// Drag on cylinder + flag (N/m).
+    pub drag: f64,
+    /// Lift on cylinder + flag (N/m).
+    pub lift: f64,
+    /// Coupling iterations of the window.
+    pub iterations: usize,
+}
+
+/// A set-up benchmark: meshes, participants, coupler.
+pub struct TurekHronRun {
+    /// Options it was built with.
+    pub options: TurekHronOptions,
+    /// Fluid side.
+    pub fluid: Arc<Mutex<TurekHronFluid>>,
+    /// Solid side.
+    pub solid: Arc<Mutex<TurekHronSolid>>,
+    /// The coupler.
+    pub coupler: Coupler,
+    /// Meshes and maps.
+    pub mesh: TurekHronMesh,
+    inflow_factor: Arc<AtomicU64>,
+    /// Seconds spent meshing and setting up.
+    pub setup_seconds: f64,
+}
+
+impl TurekHronRun {
+    /// Mesh, build the solvers, the mesh motion and the coupler.
+    pub fn new(options: TurekHronOptions) -> Result<Self, String> {
+        let t0 = Instant::now();
+        options.validate()?;
+        let case = options.case;
+        let geometry = TurekHronGeometry::standard();
+        let sizing = TurekHronSizing::from_resolution(options.resolution);
+        let mesh = mesh_turek_hron(&geometry, &sizing).map_err(|e| format!("mesh: {e}"))?;
+        // Fluid: cylinder + flag as one interface part (flag nodes first).
+        let mut fluid_mesh = mesh.fluid.clone();
+        let cyl = fluid_mesh.require_part("cylinder")?;
+        let ifc = fluid_mesh.require_part("interface")?;
+        for e in fluid_mesh.boundary.iter_mut() {
+            if e.part == cyl {
+                e.part = ifc;
+            }
+        }
+        let mut body_nodes = mesh.interface.fluid_nodes.clone();
+        body_nodes.extend_from_slice(&mesh.cylinder_nodes);
+        let u_mean = case.mean_inflow();
+        let h = geometry.channel_height;
+        let inflow_factor = Arc::new(AtomicU64::new(
+            ramp_factor(0.0, options.ramp_time).to_bits(),
+        ));
+        let factor = inflow_factor.clone();
+        let profile = InflowProfile::Field(Arc::new(move |x: [f64; 2]| {
+            let f = f64::from_bits(factor.load(Ordering::Relaxed));
+            let y = x[1].clamp(0.0, h);
+            [f * 1.5 * u_mean * y * (h - y) / (0.25 * h * h), 0.0]
+        }));
+        let bc = FlowBoundaryConditions {
+            parts: vec![
+                ("inlet".into(), FluidBoundaryKind::Inflow(profile)),
+                (
+                    "outlet".into(),
+                    FluidBoundaryKind::NormalFlow { pressure: 0.0 },
+                ),
+                ("walls".into(), FluidBoundaryKind::Wall),
+                ("cylinder".into(), FluidBoundaryKind::Wall),
+                ("interface".into(), FluidBoundaryKind::Interface),
+            ],
+        };
+        let params = FluidParams {
+            density: FLUID_DENSITY,
+            viscosity: FLUID_VISCOSITY,
+            permittivity: 0.0,
+            zeta_particle: 0.0,
+            zeta_wall: 0.0,
+            length_scale: 2.0 * geometry.cylinder_radius,
+            velocity_scale: u_mean,
+        };
+        let effects = FluidEffects {
+            fluid_inertia: true,
+            convection: true,
+            pressure_flow: true,
+            ..Default::default()
+        };
+        let fluid_options = FluidSolverOptions {
+            picard_iterations: if case.is_steady() { 3 } else { 1 },
+            nonlinear_tolerance: if case.is_steady() { 1e-10 } else { 1e-8 },
+            ..Default::default()
+        };
+        let solver = FluidSolver::new(
+            fluid_mesh.clone(),
+            body_nodes.clone(),
+            params,
+            effects,
+            bc,
+            None,
+            fluid_options,
+        )
+        .map_err(|e| format!("fluid solver: {e}"))?;
+        let boundary = ExtensionBoundary::from_parts(
+            &fluid_mesh,
+            &body_nodes,
+            &[],
+            &["inlet", "outlet", "walls"],
+        )
+        .map_err(|e| format!("mesh motion: {e}"))?;
+        let extension = HarmonicExtension::new(&fluid_mesh, &boundary, ExtensionParams::default())
+            .map_err(|e| format!("mesh motion: {e}"))?;
+        let n_nodes = fluid_mesh.n_nodes();
+        let fluid = Arc::new(Mutex::new(TurekHronFluid {
+            solver,
+            extension,
+            history: PositionHistory::new(fluid_mesh.nodes.clone()),
+            reference_coords: fluid_mesh.nodes.clone(),
+            n_flag: mesh.interface.fluid_nodes.len(),
+            steady: case.is_steady(),
+            candidate: None,
+            last_forces: None,
+            displacement_buffer: vec![[0.0; 2]; n_nodes],
+            window_dt: 0.0,
+        }));
+        // Solid.
+        let integrator = if case.is_steady() {
+            TimeIntegration::QuasiStatic
+        } else {
+            options.solid_integrator
+        };
+        let config = SolidConfig {
+            material: MaterialModel::StVenantKirchhoff {
+                shear_modulus: case.solid_shear_modulus(),
+                poisson_ratio: SOLID_POISSON,
+            },
+            density: case.solid_density(),
+            time_integration: integrator,
+            supports: vec![Support::clamped("clamped")],
+            gravity: [0.0, 0.0],
+            tractions: vec![],
+            // slender flag under large rotation (FSI2/3): accept the transient residual
+            // growth of the full Newton step, as the CSM tests do
+            newton: NewtonSettings {
+                max_residual_growth: 1e5,
+                ..NewtonSettings::default()
+            },
+            quadrature_degree: 4,
+        };
+        let model = HyperelasticSolid::new(
+            mesh.solid.clone(),
+            mesh.interface.solid_nodes.clone(),
+            config,
+        )
+        .map_err(|e| format!("solid: {e}"))?;
+        let n_if = 2 * mesh.interface.solid_nodes.len();
+        let solid = Arc::new(Mutex::new(TurekHronSolid {
+            model,
+            integrator,
+            w_n: vec![0.0; n_if],
+            v_n: vec![0.0; n_if],
+            a_n: vec![0.0; n_if],
+            last: None,
+        }));
+        // Coupler.
+        let config = CouplingConfig {
+            scheme: SchemeKind::SerialImplicit,
+            max_iterations: options.max_coupling_iterations,
+            displacement_convergence: ConvergenceCriterion::relative_increment(
+                options.coupling_tolerance,
+            )
+            .with_absolute(1e-13),
+            extrapolation_order: if case.is_steady() { 0 } else { 1 },
+            geometry: coupler::scheme::GeometryCoupling::Implicit,
+            ..Default::default()
+        };
+        use coupler::acceleration::{IqnIls, IqnIlsConfig};
+        let acc = if case.is_steady() {
+            // Weak coupling (stiff flag, Re = 20): the plain fixed point contracts fast, so
+            // the unlearned step is the full one.
+            IqnIlsConfig {
+                initial_relaxation: 1.0,
+                unlearned_relaxation: 1.0,
+                ..Default::default()
+            }
+        } else {
+            IqnIlsConfig {
+                initial_relaxation: 0.05,
+                unlearned_relaxation: 0.05,
+                time_windows_reused: 10,
+                max_used_iterations: 100,
+                ..Default::default()
+            }
+        };
+        let fl =
+            coupler::transport::ParticipantLink::spawn_fluid(SharedTurekHronFluid(fluid.clone()));
+        let sl =
+            coupler::transport::ParticipantLink::spawn_solid(SharedTurekHronSolid(solid.clone()));
+        let coupler = Coupler::new(config, fl, sl, Box::new(IqnIls::new(acc)))
+            .map_err(|e| format!("coupler: {e}"))?;
+        Ok(TurekHronRun {
+            options,
+            fluid,
+            solid,
+            coupler,
+            mesh,
+            inflow_factor,
+            setup_seconds: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Advance one coupled window of `dt` (s) (FSI1: the one steady window; `dt` only labels
+    /// it). Returns the sample at its end.
+    pub fn step(&mut self, dt: f64) -> Result<TurekHronSample, String> {
+        let t_end = self.coupler.time() + dt;
+        self.inflow_factor.store(
+            ramp_factor(t_end, self.options.ramp_time).to_bits(),
+            Ordering::Relaxed,
+        );
+        lock(&self.fluid).window_dt = dt;
+        let report = self
+            .coupler
+            .advance(dt)
+            .map_err(|e| format!("window at t = {t_end:.4} s: {e}"))?;
+        if !report.converged {
+            return Err(format!(
+                "window at t = {t_end:.4} s did not converge in {} coupling iterations",
+                report.iterations
+            ));
+        }
+        let mut s = self.sample()?;
+        s.iterations = report.iterations;
+        Ok(s)
+    }
+
+    /// Current point-A displacement, drag and lift.
+    pub fn sample(&self) -> Result<TurekHronSample, String> {
+        let d = lock(&self.solid).model.displacement()[self.mesh.point_a_solid];
+        let f = lock(&self.fluid)
+            .last_forces
+            .as_ref()
+            .map(|f| f.net_force())
+            .unwrap_or([0.0; 2]);
+        if !(d.iter().chain(&f).all(|v| v.is_finite())) {
+            return Err(format!(
+                "non-finite result at t = {}: u(A) = {d:?}, force = {f:?}",
+                self.coupler.time()
+            ));
+        }
+        Ok(TurekHronSample {
+            time: self.coupler.time(),
+            displacement_a: d,
+            drag: f[0],
+            lift: f[1],
+            iterations: 0,
+        })
+    }
+
+    /// Mesh sizes: (fluid nodes, solid nodes, flag interface nodes).
+    pub fn sizes(&self) -> (usize, usize, usize) {
+        (
+            self.mesh.fluid.n_nodes(),
+            self.mesh.solid.n_nodes(),
+            self.mesh.interface.len(),
+        )
+    }
+}
+
+/// Result of the steady FSI1 solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteadyResult {
+    /// The sample (time 0, iterations = coupling iterations of the window).
+    pub sample: TurekHronSample,
+    /// Fluid nodes, solid nodes.
+    pub fluid_nodes: usize,
+    /// Solid nodes.
+    pub solid_nodes: usize,
+    /// Wall time (s) of setup + solve.
+    pub seconds: f64,
+}
+
+/// FSI1 by one steady coupled window (see the module docs).
+pub fn solve_fsi1(resolution: f64) -> Result<SteadyResult, String> {
+    let t0 = Instant::now();
+    let options = TurekHronOptions {
+        resolution,
+        ..TurekHronOptions::new(TurekHronCase::Fsi1)
+    };
+    let mut run = TurekHronRun::new(options)?;
+    let sample = run.step(1.0)?;
+    let (fluid_nodes, solid_nodes, _) = run.sizes();
+    run.coupler.shutdown();
+    Ok(SteadyResult {
+        sample,
+        fluid_nodes,
+        solid_nodes,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Mean, amplitude and frequency of a periodic signal over its last full periods.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Oscillation {
+    /// ½(max + min) (signal unit).
+    pub mean: f64,
+    /// ½(max − min) (signal unit).
+    pub amplitude: f64,
+    /// 1/period (Hz).
+    pub frequency: f64,
+    /// Periods averaged.
+    pub periods: usize,
+}
+
+/// Mean ± amplitude and frequency (the paper's definitions: mean = ½(max + min),
+/// amplitude = ½(max − min) of a period, frequency = 1/period) averaged over the last
+/// `max_periods` full periods of `(t, y)`. Periods are delimited by upward crossings of the
+/// mid-level of the last quarter of the series (linear interpolation in time). `None` if
+/// fewer than one full period is found.
+pub fn oscillation(series: &[(f64, f64)], max_periods: usize) -> Option<Oscillation> {
+    let n = series.len();
+    if n < 8 {
+        return None;
+    }
+    let tail = &series[3 * n / 4..];
+    let (lo, hi) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    if !(hi > lo) {
+        return None;
+    }
+    let mid = 0.5 * (lo + hi);
+    let mut crossings = Vec::new();
+    for i in 1..n {
+        let (a, b) = (series[i - 1], series[i]);
+        if a.1 < mid && b.1 >= mid {
+            let s = (mid - a.1) / (b.1 - a.1);
+            crossings.push((i, a.0 + s * (b.0 - a.0)));
+        }
+    }
+    if crossings.len() < 2 {
+        return None;
+    }
+    let m = (crossings.len() - 1).min(max_periods.max(1));
+    let (mut mean, mut amp, mut period) = (0.0, 0.0, 0.0);
+    for k in crossings.len() - 1 - m..crossings.len() - 1 {
+        let (i0, t0) = crossings[k];
+        let (i1, t1) = crossings[k + 1];
+        let (mn, mx) = series[i0..i1]
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+        mean += 0.5 * (mx + mn);
+        amp += 0.5 * (mx - mn);
+        period += t1 - t0;
+    }
+    let mf = m as f64;
+    Some(Oscillation {
+        mean: mean / mf,
+        amplitude: amp / mf,
+        frequency: mf / period,
+        periods: m,
+    })
+}
+
+/// Summary of an unsteady run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnsteadySummary {
+    /// Every accepted window's sample.
+    pub samples: Vec<TurekHronSample>,
+    /// u_y(A) over the last periods.
+    pub uy_a: Option<Oscillation>,
+    /// u_x(A).
+    pub ux_a: Option<Oscillation>,
+    /// Drag.
+    pub drag: Option<Oscillation>,
+    /// Lift.
+    pub lift: Option<Oscillation>,
+    /// Mean coupling iterations per window.
+    pub mean_iterations: f64,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Run an unsteady case to `options.end_time`, writing `series.csv` (t, u_x(A), u_y(A),
+/// drag, lift, coupling iterations) into `out` as it goes, with a progress line on stderr
+/// every 0.05 s of simulated time (unless `quiet`).
+pub fn run_unsteady(
+    options: TurekHronOptions,
+    out: Option<&Path>,
+    quiet: bool,
+) -> Result<UnsteadySummary, String> {
+    let t0 = Instant::now();
+    let dt = options.dt;
+    let end = options.end_time;
+    let mut run = TurekHronRun::new(options)?;
+    let (nf, ns, ni) = run.sizes();
+    if !quiet {
+        eprintln!(
+            "Turek–Hron {:?}: {nf} fluid nodes, {ns} solid nodes, {ni} interface nodes, dt = {dt} s, to t = {end} s (setup {:.1} s)",
+            run.options.case, run.setup_seconds
+        );
+    }
+    let mut csv = match out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("--out {}: cannot create the folder: {e}", dir.display()))?;
+            let p = dir.join("series.csv");
+            let mut f = std::fs::File::create(&p)
+                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            writeln!(f, "t_s,ux_a_m,uy_a_m,drag_n_per_m,lift_n_per_m,iterations")
+                .map_err(|e| e.to_string())?;
+            Some(f)
+        }
+        None => None,
+    };
+    let steps = (end / dt).round().max(1.0) as usize;
+    let mut samples = Vec::with_capacity(steps);
+    let report_every = ((0.05 / dt).round() as usize).max(1);
+    for k in 1..=steps {
+        let s = run.step(dt)?;
+        if let Some(f) = csv.as_mut() {
+            writeln!(
+                f,
+                "{:.6},{:.8e},{:.8e},{:.8e},{:.8e},{}",
+                s.time, s.displacement_a[0], s.displacement_a[1], s.drag, s.lift, s.iterations
+            )
+            .map_err(|e| e.to_string())?;
+            if k % report_every == 0 {
+                f.flush().map_err(|e| e.to_string())?;
+            }
+        }
+        samples.push(s);
+        if !quiet && k % report_every == 0 {
+            let recent = &samples[samples.len().saturating_sub(report_every)..];
+            let it =
+                recent.iter().map(|s| s.iterations).sum::<usize>() as f64 / recent.len() as f64;
+            eprintln!(
+                "t = {:.3} s ({k}/{steps}): u(A) = ({:+.4e}, {:+.4e}) m, drag {:.3}, lift {:+.3} N/m, {:.1} it/window, {:.0} s",
+                s.time,
+                s.displacement_a[0],
+                s.displacement_a[1],
+                s.drag,
+                s.lift,
+                it,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    run.coupler.shutdown();
+    let series = |f: &dyn Fn(&TurekHronSample) -> f64| -> Vec<(f64, f64)> {
+        samples.iter().map(|s| (s.time, f(s))).collect()
+    };
+    let mean_iterations =
+        samples.iter().map(|s| s.iterations).sum::<usize>() as f64 / samples.len().max(1) as f64;
+    Ok(UnsteadySummary {
+        uy_a: oscillation(&series(&|s| s.displacement_a[1]), 3),
+        ux_a: oscillation(&series(&|s| s.displacement_a[0]), 6),
+        drag: oscillation(&series(&|s| s.drag), 6),
+        lift: oscillation(&series(&|s| s.lift), 3),
+        samples,
+        mean_iterations,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+fn fmt_osc(o: Option<Oscillation>, scale: f64, unit: &str, reference: (f64, f64, f64)) -> String {
+    match o {
+        Some(o) => format!(
+            "{:.4} ± {:.4} {unit} at {:.3} Hz ({} periods)   [reference {:.4} ± {:.4} at {:.2} Hz]",
+            o.mean * scale,
+            o.amplitude * scale,
+            o.frequency,
+            o.periods,
+            reference.0 * scale,
+            reference.1 * scale,
+            reference.2
+        ),
+        None => "no full period yet".into(),
+    }
+}
+
+/// `ekfsi benchmark CASE`: FSI1 prints the steady comparison; FSI2/3 run with progress,
+/// write `series.csv` and print mean ± amplitude and frequency. Returns the exit code.
+pub fn benchmark_command(
+    case: &str,
+    out: Option<&Path>,
+    end: Option<f64>,
+    resolution: Option<f64>,
+    dt: Option<f64>,
+) -> i32 {
+    let case = match TurekHronCase::parse(case) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return crate::cli::EXIT_INPUT;
+        }
+    };
+    let mut options = TurekHronOptions::new(case);
+    if let Some(r) = resolution {
+        options.resolution = r;
+    }
+    if let Some(t) = end {
+        options.end_time = t;
+    }
+    if let Some(d) = dt {
+        options.dt = d;
+    }
+    if let Err(e) = options.validate() {
+        eprintln!("error: {e}");
+        return crate::cli::EXIT_INPUT;
+    }
+    if case.is_steady() {
+        return match solve_fsi1(options.resolution) {
+            Ok(r) => {
+                let s = r.sample;
+                let rel = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+                let u = reference::FSI1_DISPLACEMENT_A;
+                println!(
+                    "Turek–Hron FSI1 (steady coupled solve, resolution {}): {} fluid nodes, {} solid nodes, {} coupling iterations, {:.1} s",
+                    options.resolution, r.fluid_nodes, r.solid_nodes, s.iterations, r.seconds
+                );
+                println!("| quantity | computed | reference | error |\n|---|---|---|---|");
+                println!(
+                    "| u_x(A) (m) | {:.4e} | {:.4e} | {:+.2} % |",
+                    s.displacement_a[0],
+                    u[0],
+                    rel(s.displacement_a[0], u[0])
+                );
+                println!(
+                    "| u_y(A) (m) | {:.4e} | {:.4e} | {:+.2} % |",
+                    s.displacement_a[1],
+                    u[1],
+                    rel(s.displacement_a[1], u[1])
+                );
+                println!(
+                    "| drag (N/m) | {:.4} | {:.4} | {:+.2} % |",
+                    s.drag,
+                    reference::FSI1_DRAG,
+                    rel(s.drag, reference::FSI1_DRAG)
+                );
+                println!(
+                    "| lift (N/m) | {:.4} | {:.4} | {:+.2} % |",
+                    s.lift,
+                    reference::FSI1_LIFT,
+                    rel(s.lift, reference::FSI1_LIFT)
+                );
+                if let Some(dir) = out {
+                    let text = format!(
+                        "ux_a_m,uy_a_m,drag_n_per_m,lift_n_per_m,iterations,fluid_nodes,seconds\n{:.8e},{:.8e},{:.8e},{:.8e},{},{},{:.3}\n",
+                        s.displacement_a[0], s.displacement_a[1], s.drag, s.lift, s.iterations, r.fluid_nodes, r.seconds
+                    );
+                    if let Err(e) = std::fs::create_dir_all(dir)
+                        .map_err(|e| e.to_string())
+                        .and_then(|_| {
+                            output::atomic_write(&dir.join("fsi1.csv"), text.as_bytes())
+                                .map_err(|e| e.to_string())
+                        })
+                    {
+                        eprintln!("error: --out {}: {e}", dir.display());
+                        return crate::cli::EXIT_FAILED;
+                    }
+                }
+                0
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                crate::cli::EXIT_FAILED
+            }
+        };
+    }
+    match run_unsteady(options.clone(), out, false) {
+        Ok(s) => {
+            let (uy, ux, dr, li) = match case {
+                TurekHronCase::Fsi2 => (
+                    reference::FSI2_UY_A,
+                    (f64::NAN, f64::NAN, f64::NAN),
+                    (f64::NAN, f64::NAN, f64::NAN),
+                    (f64::NAN, f64::NAN, f64::NAN),
+                ),
+                _ => (
+                    reference::FSI3_UY_A,
+                    reference::FSI3_UX_A,
+                    reference::FSI3_DRAG,
+                    reference::FSI3_LIFT,
+                ),
+            };
+            println!(
+                "Turek–Hron {case:?}: {} windows of {} s to t = {} s, resolution {}, {:.0} s wall",
+                s.samples.len(),
+                options.dt,
+                options.end_time,
+                options.resolution,
+                s.seconds
+            );
+            println!("u_y(A): {}", fmt_osc(s.uy_a, 1e3, "mm", uy));
+            println!("u_x(A): {}", fmt_osc(s.ux_a, 1e3, "mm", ux));
+            println!("drag:   {}", fmt_osc(s.drag, 1.0, "N/m", dr));
+            println!("lift:   {}", fmt_osc(s.lift, 1.0, "N/m", li));
+            println!(
+                "mean coupling iterations per window: {:.2}",
+                s.mean_iterations
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            crate::cli::EXIT_FAILED
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn oscillation_of_a_sine() {
+        let f = 5.3;
+        let s: Vec<(f64, f64)> = (0..4000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                (
+                    t,
+                    1.5e-3 + 34e-3 * (2.0 * std::f64::consts::PI * f * t).sin(),
+                )
+            })
+            .collect();
+        let o = oscillation(&s, 3).unwrap();
+        assert!((o.frequency - f).abs() < 1e-3 * f, "{o:?}");
+        assert!((o.mean - 1.5e-3).abs() < 1e-5, "{o:?}");
+        assert!((o.amplitude - 34e-3).abs() < 1e-4, "{o:?}");
+        assert!(oscillation(&s[..5], 3).is_none());
+        assert_eq!(ramp_factor(0.0, 2.0), 0.0);
+        assert!((ramp_factor(1.0, 2.0) - 0.5).abs() < 1e-15);
+        assert_eq!(ramp_factor(3.0, 2.0), 1.0);
+    }
+}
