@@ -3,9 +3,211 @@
 //!
 //! `cargo run --release -p cases --example coupling_probe -- [scene.toml] [windows] [key=value ...]`
 //! (no scene: the built-in default, seed fig. 7b). `probe=1` turns the repeatability probe on.
+//! Scene keys override with dotted names, e.g. `coupling.interface_condition=dirichlet_neumann`
+//! or `coupling.robin_coefficient=500`.
+//!
+//! Two other modes:
+//! - `coupling_probe -- resistance [key=value ...]`: the fluid's resistance per interface
+//!   area of the particle's low modes (translations, rotation, bending), from two Stokes solves
+//!   per mode: `R(v) = −Δf·v / Σ ℓ_k |v_k|²` (N/m forces f, lumped lengths ℓ), in Pa s/m and
+//!   in units of μ/a — what `coupling.robin_coefficient = "auto"` estimates.
+//! - `coupling_probe -- study [max_windows] [models=neo_hookean,rigid] [dts=1e-3,1e-4,1e-5]
+//!   [accs=constant,aitken,iqn_ils,iqn_ils_no_reuse] [conds=dirichlet_neumann,robin_neumann]
+//!   [sim=2e-3]`: mean coupling iterations per window (and the first failure) for every
+//!   combination, `sim` simulated seconds (at most `max_windows` windows, default 20) each,
+//!   as a markdown table. Constant relaxation and Aitken's first factor are 0.5 here;
+//!   IQN-ILS is the scene's (what `cases::fsi::acceleration` builds).
 
 use cases::scene::Scene;
+use std::io::Write;
 use std::time::Instant;
+
+fn flat_lengths(reference: &[f64]) -> Vec<f64> {
+    coupler::lumped_interface_lengths(reference)
+}
+
+/// Fluid resistance per area of a few low modes of the particle (see the module docs).
+fn resistance(scene: &Scene) {
+    let built = cases::fsi::build(scene).expect("build");
+    let reference = built.coupler.reference_coords().to_vec();
+    let n = reference.len() / 2;
+    let ell = flat_lengths(&reference);
+    let (mut cx, mut cy, mut p) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        cx += ell[k] * reference[2 * k];
+        cy += ell[k] * reference[2 * k + 1];
+        p += ell[k];
+    }
+    let (cx, cy) = (cx / p, cy / p);
+    let u0 = 1e-4;
+    let theta = scene.particle.angle_deg.to_radians();
+    let (ax, ay) = (theta.cos(), theta.sin());
+    let half = 0.5 * scene.particle_length();
+    let modes: Vec<(&str, Vec<[f64; 2]>)> = vec![
+        ("translation x", vec![[u0, 0.0]; n]),
+        ("translation y", vec![[0.0, u0]; n]),
+        (
+            "rotation",
+            (0..n)
+                .map(|k| {
+                    let (dx, dy) = (reference[2 * k] - cx, reference[2 * k + 1] - cy);
+                    [-u0 * dy / half, u0 * dx / half]
+                })
+                .collect(),
+        ),
+        (
+            "bending (normal to the long axis, ∝ s² − 1/3)",
+            (0..n)
+                .map(|k| {
+                    let (dx, dy) = (reference[2 * k] - cx, reference[2 * k + 1] - cy);
+                    let s = (dx * ax + dy * ay) / half;
+                    let a = u0 * (s * s - 1.0 / 3.0);
+                    [-a * ay, a * ax]
+                })
+                .collect(),
+        ),
+    ];
+    let mut f = built.fluid.lock().unwrap();
+    f.solver.solve_potential().expect("potential");
+    let dt = scene.time.step;
+    let f0 = f
+        .solver
+        .solve_flow(dt, &vec![[0.0; 2]; n])
+        .expect("flow")
+        .total_flat();
+    let mu_a = scene.fluid.viscosity / scene.particle_radius();
+    println!("| mode | R per area (Pa s/m) | R / (μ/a) |\n|---|---|---|");
+    for (name, v) in &modes {
+        let f1 = f.solver.solve_flow(dt, v).expect("flow").total_flat();
+        let (mut work, mut norm) = (0.0, 0.0);
+        for k in 0..n {
+            for c in 0..2 {
+                work -= (f1[2 * k + c] - f0[2 * k + c]) * v[k][c];
+                norm += ell[k] * v[k][c] * v[k][c];
+            }
+        }
+        let r = work / norm;
+        println!("| {name} | {r:.1} | {:.3} |", r / mu_a);
+    }
+    println!(
+        "perimeter {:.3e} m, μ/a = {mu_a:.1} Pa s/m, robin_coefficient of the scene {:.1} Pa s/m",
+        p,
+        scene.robin_coefficient()
+    );
+}
+
+struct StudyCell {
+    windows_ok: usize,
+    windows: usize,
+    mean: f64,
+    failure: Option<String>,
+    wall: f64,
+}
+
+fn study_run(scene: &Scene, acc: &str, windows: usize) -> StudyCell {
+    let t0 = Instant::now();
+    let mut s = scene.clone();
+    if acc == "iqn_ils_no_reuse" {
+        s.coupling.time_windows_reused = 0;
+    }
+    let mut built = cases::fsi::build(&s).expect("build");
+    let relaxed: Option<Box<dyn coupler::Acceleration>> = match acc {
+        "constant" => Some(Box::new(coupler::acceleration::ConstantRelaxation::new(
+            0.5,
+        ))),
+        "aitken" => Some(Box::new(coupler::acceleration::Aitken::new(
+            coupler::acceleration::AitkenConfig {
+                initial_relaxation: 0.5,
+                ..Default::default()
+            },
+        ))),
+        _ => None,
+    };
+    if let Some(a) = relaxed {
+        built.coupler.replace_acceleration(a);
+    }
+    let mut its = Vec::new();
+    let mut failure = None;
+    for _ in 0..windows {
+        match built.coupler.advance(s.time.step) {
+            Ok(r) => its.push(r.iterations),
+            Err(e) => {
+                let msg = e.to_string();
+                let short: String = msg.chars().take(90).collect();
+                failure = Some(format!("window {}: {short}", its.len()));
+                break;
+            }
+        }
+    }
+    built.coupler.shutdown();
+    StudyCell {
+        windows_ok: its.len(),
+        windows,
+        mean: its.iter().sum::<usize>() as f64 / its.len().max(1) as f64,
+        failure,
+        wall: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn study(base: &Scene, args: &[String]) {
+    let mut max_windows = 20usize;
+    let mut models = vec!["neo_hookean".to_string(), "rigid".to_string()];
+    let mut dts: Vec<f64> = vec![1e-3, 1e-4, 1e-5];
+    let mut accs: Vec<String> = ["constant", "aitken", "iqn_ils", "iqn_ils_no_reuse"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut conds = vec!["dirichlet_neumann".to_string(), "robin_neumann".to_string()];
+    let mut sim: f64 = 2e-3;
+    let mut overrides = Vec::new();
+    let list = |v: &str| v.split(',').map(|s| s.to_string()).collect::<Vec<_>>();
+    for a in args {
+        if let Ok(n) = a.parse::<usize>() {
+            max_windows = n;
+        } else if let Some((k, v)) = a.split_once('=') {
+            match k {
+                "models" => models = list(v),
+                "dts" => dts = v.split(',').map(|x| x.parse().expect("dt")).collect(),
+                "accs" => accs = list(v),
+                "conds" => conds = list(v),
+                "sim" => sim = v.parse().expect("sim"),
+                _ => overrides.push((k.to_string(), v.to_string())),
+            }
+        }
+    }
+    println!(
+        "| model | dt (s) | condition | acceleration | windows ok | mean it/window | first failure | wall (s) |\n|---|---|---|---|---|---|---|---|"
+    );
+    for model in &models {
+        for &dt in &dts {
+            for cond in &conds {
+                for acc in &accs {
+                    let mut s = base
+                        .with_value("solid.model", &format!("\"{model}\""))
+                        .and_then(|s| s.with_value("time.step", &format!("{dt:e}")))
+                        .and_then(|s| {
+                            s.with_value("coupling.interface_condition", &format!("\"{cond}\""))
+                        })
+                        .expect("study overrides");
+                    for (k, v) in &overrides {
+                        s = s.with_value(k, v).expect("override");
+                    }
+                    let windows = (((sim / dt) - 1e-9).ceil() as usize).clamp(1, max_windows);
+                    let c = study_run(&s, acc, windows);
+                    println!(
+                        "| {model} | {dt:.0e} | {cond} | {acc} | {}/{} | {:.2} | {} | {:.1} |",
+                        c.windows_ok,
+                        c.windows,
+                        c.mean,
+                        c.failure.unwrap_or_else(|| "–".into()),
+                        c.wall
+                    );
+                    std::io::stdout().flush().ok();
+                }
+            }
+        }
+    }
+}
 
 fn main() {
     tracing_subscriber::fmt()
@@ -13,6 +215,21 @@ fn main() {
         .with_writer(std::io::stderr)
         .init();
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(mode) = args.first().filter(|a| *a == "resistance" || *a == "study") {
+        let mut scene = Scene::from_toml_str(include_str!("../scenes/default.toml")).unwrap();
+        let rest: Vec<String> = args[1..].to_vec();
+        if mode == "resistance" {
+            for a in &rest {
+                if let Some((k, v)) = a.split_once('=') {
+                    scene = scene.with_value(k, v).expect("override");
+                }
+            }
+            resistance(&scene);
+        } else {
+            study(&scene, &rest);
+        }
+        return;
+    }
     let mut scene = match args.first().filter(|a| a.ends_with(".toml")) {
         Some(p) => Scene::load(std::path::Path::new(p)).expect("scene"),
         None => Scene::from_toml_str(include_str!("../scenes/default.toml")).unwrap(),

@@ -25,8 +25,8 @@ use crate::runner::{
     self, CoupledStepper, FrameFiles, RunError, RunOptions, RunSummary, WindowFailure, WindowReport,
 };
 use crate::scene::{
-    AccelerationKind, CouplingSchemeKind, GeometryCoupling, ParticleShape, Scene, SolidIntegrator,
-    SolidModel,
+    AccelerationKind, CouplingSchemeKind, GeometryCoupling, InterfaceConditionKind, ParticleShape,
+    Scene, SolidIntegrator, SolidModel,
 };
 use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
 use coupler::{
@@ -272,23 +272,26 @@ impl CouplerSolid for SharedSolid {
             .model
             .solve_step(dt, &pairs(interface_forces))
             .map_err(|e| perr(format!("solid: {e}")))?;
-        let (w, v) = (flat(&m.displacement), flat(&m.velocity));
-        // The solver's internal a_n is fixed within the window: infer it from (w, v) where the
-        // Newmark velocity update depends on it, so `interface_velocity` matches `solve` exactly.
-        if let Some((b, g)) = s.beta_gamma() {
-            let c = dt * (1.0 - g / (2.0 * b));
-            if c.abs() > 1e-14 * dt {
-                for i in 0..w.len() {
-                    s.a_n[i] =
-                        (v[i] - g / (b * dt) * (w[i] - s.w_n[i]) - (1.0 - g / b) * s.v_n[i]) / c;
-                }
-            }
-        }
-        s.last = Some((dt, w.clone(), v.clone()));
-        Ok(CouplerMotion {
-            displacement: w,
-            velocity: v,
-        })
+        Ok(s.record(dt, m))
+    }
+    fn set_interface_damping(&mut self, damping: &[f64]) -> Result<(), ParticipantError> {
+        lock(&self.0)
+            .model
+            .set_interface_damping(&pairs(damping))
+            .map_err(|e| perr(format!("solid: {e}")))
+    }
+    fn solve_robin(
+        &mut self,
+        dt: f64,
+        interface_forces: &[f64],
+        robin_forces: &[f64],
+    ) -> Result<CouplerMotion, ParticipantError> {
+        let mut s = lock(&self.0);
+        let m = s
+            .model
+            .solve_step_robin(dt, &pairs(interface_forces), &pairs(robin_forces))
+            .map_err(|e| perr(format!("solid: {e}")))?;
+        Ok(s.record(dt, m))
     }
     fn accept_window(&mut self) -> Result<(), ParticipantError> {
         let mut s = lock(&self.0);
@@ -304,6 +307,30 @@ impl CouplerSolid for SharedSolid {
             s.v_n = v;
         }
         Ok(())
+    }
+}
+
+impl SolidSide {
+    /// Flattens a solve's interface motion and keeps what `interface_velocity` needs.
+    fn record(&mut self, dt: f64, m: solid_solver::InterfaceMotion) -> CouplerMotion {
+        let s = self;
+        let (w, v) = (flat(&m.displacement), flat(&m.velocity));
+        // The solver's internal a_n is fixed within the window: infer it from (w, v) where the
+        // Newmark velocity update depends on it, so `interface_velocity` matches `solve` exactly.
+        if let Some((b, g)) = s.beta_gamma() {
+            let c = dt * (1.0 - g / (2.0 * b));
+            if c.abs() > 1e-14 * dt {
+                for i in 0..w.len() {
+                    s.a_n[i] =
+                        (v[i] - g / (b * dt) * (w[i] - s.w_n[i]) - (1.0 - g / b) * s.v_n[i]) / c;
+                }
+            }
+        }
+        s.last = Some((dt, w.clone(), v.clone()));
+        CouplerMotion {
+            displacement: w,
+            velocity: v,
+        }
     }
 }
 
@@ -445,7 +472,20 @@ fn solid_config(scene: &Scene) -> SolidConfig {
     c
 }
 
-fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acceleration> {
+/// The coupler's interface condition of a scene (Robin damping α₀ from
+/// [`Scene::robin_coefficient`]).
+pub fn interface_condition(scene: &Scene) -> coupler::InterfaceCondition {
+    match scene.coupling.interface_condition {
+        InterfaceConditionKind::DirichletNeumann => coupler::InterfaceCondition::DirichletNeumann,
+        InterfaceConditionKind::RobinNeumann => coupler::InterfaceCondition::RobinNeumann {
+            damping: coupler::InterfaceDamping::PerArea(scene.robin_coefficient()),
+        },
+    }
+}
+
+/// The acceleration a scene asks for (public so that studies can swap accelerations on one
+/// built system with [`coupler::Coupler::replace_acceleration`]).
+pub fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acceleration> {
     use coupler::acceleration::*;
     let c = &scene.coupling;
     match c.acceleration {
@@ -466,10 +506,19 @@ fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Accelera
                     (true, Some(g)) if g > 0.0 => scene.fluid.viscosity / (g * scene.time.step),
                     _ => f64::INFINITY,
                 };
-            let (unlearned_relaxation, rigid_mode_relaxation) = if deformation_gain <= 0.5 {
-                (0.5, Some(0.05))
-            } else {
-                (0.1, None)
+            //
+            // Robin–Neumann: the damping already makes the plain iteration contract on the rigid
+            // and long-wave modes (gain 1 − R/α₀ ∈ [−0.1, 0.75] for the seed capsule), so no
+            // rigid-mode split: 0.5 on the whole complement while μ/(G0·dt) ≤ 0.5 (fig. 7b,
+            // dt = 2e-4 s: 9, 7, 7, 7, 6, ... 3 iterations in windows 0, 1, ... 19), else 0.1 — at
+            // dt = 1e-5 s the short bending modes, whose resistance μk exceeds α₀, have RN gains
+            // ≈ −2μ/(G0·dt) as in DN: 0.5 took 37, 24, 19, ... and 0.1 took 29, 17, 10, ...
+            let robin = scene.coupling.interface_condition == InterfaceConditionKind::RobinNeumann;
+            let (unlearned_relaxation, rigid_mode_relaxation) = match (robin, deformation_gain) {
+                (true, g) if g <= 0.5 => (0.5, None),
+                (true, _) => (0.1, None),
+                (false, g) if g <= 0.5 => (0.5, Some(0.05)),
+                (false, _) => (0.1, None),
             };
             Box::new(IqnIls::new(IqnIlsConfig {
                 initial_relaxation: c.initial_relaxation,
@@ -587,6 +636,7 @@ pub fn build(scene: &Scene) -> Result<Built, String> {
             GeometryCoupling::Lagged => coupler::scheme::GeometryCoupling::Lagged,
             GeometryCoupling::Implicit => coupler::scheme::GeometryCoupling::Implicit,
         },
+        interface_condition: interface_condition(scene),
         ..Default::default()
     };
     let fl = coupler::transport::ParticipantLink::spawn_fluid(SharedFluid(fluid.clone()));

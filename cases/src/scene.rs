@@ -283,6 +283,43 @@ pub enum GeometryCoupling {
     Implicit,
 }
 
+/// The solid's interface condition (the fluid always takes the interface velocity).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterfaceConditionKind {
+    /// The solid takes the fluid's nodal forces. Free-floating particles make its plain
+    /// iteration unstable on the rigid modes (gain ≈ dt·R/M ≫ 1).
+    DirichletNeumann,
+    /// The solid takes `σₛn + α vₛ = f + α v_k` (lumped interface damping α = α₀ × nodal
+    /// boundary length, α₀ = `robin_coefficient`); same converged solution as
+    /// Dirichlet–Neumann, a contractive plain iteration on the low modes.
+    #[default]
+    RobinNeumann,
+}
+
+/// The keyword `auto` of [`RobinCoefficient`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoKeyword {
+    Auto,
+}
+
+/// `coupling.robin_coefficient`: the Robin damping per interface area α₀ (Pa s/m), or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RobinCoefficient {
+    /// `"auto"`: see [`Scene::robin_coefficient`].
+    Keyword(AutoKeyword),
+    /// An explicit α₀, Pa s/m.
+    Value(f64),
+}
+
+impl Default for RobinCoefficient {
+    fn default() -> Self {
+        RobinCoefficient::Keyword(AutoKeyword::Auto)
+    }
+}
+
 /// Coupling settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -304,6 +341,11 @@ pub struct Coupling {
     /// Iterations per window; reaching it is a failure.
     pub max_iterations: usize,
     pub geometry: GeometryCoupling,
+    /// Interface condition of the solid (Robin–Neumann by default).
+    pub interface_condition: InterfaceConditionKind,
+    /// Robin–Neumann damping per interface area α₀, Pa s/m, or `auto`
+    /// ([`Scene::robin_coefficient`]).
+    pub robin_coefficient: RobinCoefficient,
 }
 
 impl Default for Coupling {
@@ -319,6 +361,8 @@ impl Default for Coupling {
             absolute_tolerance: 1e-13,
             max_iterations: 60,
             geometry: GeometryCoupling::Lagged,
+            interface_condition: InterfaceConditionKind::RobinNeumann,
+            robin_coefficient: RobinCoefficient::default(),
         }
     }
 }
@@ -621,6 +665,28 @@ impl Scene {
                 .semi_axes
                 .map(|s| s[0].min(s[1]))
                 .unwrap_or(0.0),
+        }
+    }
+
+    /// The Robin–Neumann damping per interface area α₀ (Pa s/m) the coupling uses:
+    /// `coupling.robin_coefficient`, or for `auto` `α₀ = μ / a` (μ the fluid viscosity,
+    /// a = [`Scene::particle_radius`], the capsule's cap radius).
+    ///
+    /// Why: the plain Robin–Neumann iteration has the gain `1 − R/α₀` on a mode whose fluid
+    /// resistance per area is R (when the damping dominates the solid's operator, i.e. on the
+    /// rigid and long-wave modes of a soft free particle), so it contracts for every
+    /// `α₀ > R/2` and vanishes at `α₀ = R`. The low modes of a particle of thickness 2a have
+    /// R ≈ μ × (wavenumber) with wavelengths of the particle's size: μ/a is their scale and sits
+    /// at the top of their range (measured on the seed capsule, `examples/coupling_probe.rs
+    /// resistance`: translation along x ≈ 0.3 μ/a, across ≈ 0.4 μ/a, rotation ≈ 0.6 μ/a per
+    /// area), and erring high is safe (gain → 1 from below) while erring low below R/2 is
+    /// not (gain < −1).
+    pub fn robin_coefficient(&self) -> f64 {
+        match self.coupling.robin_coefficient {
+            RobinCoefficient::Value(v) => v,
+            RobinCoefficient::Keyword(AutoKeyword::Auto) => {
+                self.fluid.viscosity / self.particle_radius()
+            }
         }
     }
 
@@ -1059,6 +1125,14 @@ impl Scene {
                 "coupling.filter_limit",
                 format!("= {} must lie in (0, 1)", c.filter_limit)
             );
+        }
+        if let RobinCoefficient::Value(v) = c.robin_coefficient {
+            if !(v.is_finite() && v > 0.0) {
+                bad!(
+                    "coupling.robin_coefficient",
+                    format!("= {v} must be > 0 (Pa s/m) or \"auto\" (μ / particle radius)")
+                );
+            }
         }
         if c.acceleration == AccelerationKind::IqnIls && c.max_used_iterations == 0 {
             bad!(
