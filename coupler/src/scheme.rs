@@ -195,6 +195,17 @@ pub struct CouplingConfig {
     /// Interface condition of the solid (default Dirichlet–Neumann).
     #[serde(default)]
     pub interface_condition: InterfaceCondition,
+    /// When a participant fails on an iterate (e.g. the solid's Newton on the forces of a wild
+    /// velocity iterate), the coupler restores both and retries halfway between that iterate
+    /// and the last one evaluated (the window-start state for the first), up to this many
+    /// times per window, before the window fails. Convergence is still judged only on
+    /// evaluated iterates. Default 4; 0 = fail at once (the former behaviour).
+    #[serde(default = "default_backtracks")]
+    pub max_backtracks: usize,
+}
+
+fn default_backtracks() -> usize {
+    4
 }
 
 impl Default for CouplingConfig {
@@ -212,6 +223,7 @@ impl Default for CouplingConfig {
             extrapolation_order: 1,
             geometry: GeometryCoupling::Implicit,
             interface_condition: InterfaceCondition::DirichletNeumann,
+            max_backtracks: default_backtracks(),
         }
     }
 }
@@ -285,6 +297,10 @@ pub struct WindowReport {
     /// Relative difference of two evaluations of the first iteration (when
     /// `CouplingConfig::repeatability_probe` is on; 0 for deterministic participants).
     pub repeatability: Option<f64>,
+    /// Iterates a participant failed on, retried halfway back
+    /// ([`CouplingConfig::max_backtracks`]); not counted in `iterations`.
+    #[serde(default)]
+    pub backtracks: usize,
 }
 
 impl WindowReport {
@@ -667,6 +683,84 @@ impl Coupler {
         err
     }
 
+    /// One evaluation of the fixed-point map at `x` (both participants' solves): the fluid
+    /// forces and the solid motion. Stage times go into `report`.
+    fn evaluate(
+        &mut self,
+        it: usize,
+        dt: f64,
+        x: &[f64],
+        move_each_iteration: bool,
+        parallel: bool,
+        report: &mut WindowReport,
+    ) -> Result<(Vec<f64>, InterfaceMotion), CouplingError> {
+        let n = self.n;
+        let d = &x[..n];
+        let velocity = self
+            .solid
+            .call(Request::SolidVelocity {
+                dt,
+                displacement: d.to_vec(),
+            })
+            .and_then(|r| expect_velocity(r, n))?;
+        let damping = self.damping.as_deref();
+        let iterate_velocity = if damping.is_some() {
+            velocity.clone()
+        } else {
+            Vec::new()
+        };
+        let fluid_req = Request::FluidIteration {
+            dt,
+            move_mesh: move_each_iteration,
+            displacement: d.to_vec(),
+            velocity,
+        };
+        {
+            if parallel {
+                // Jacobi: both at once.
+                self.fluid.post(fluid_req)?;
+                self.solid.post(solid_request(
+                    dt,
+                    x[n..].to_vec(),
+                    damping,
+                    &iterate_velocity,
+                ))?;
+                let fr = self.fluid.collect();
+                let sr = self.solid.collect();
+                let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
+                let (motion, s) = expect_motion(sr?)?;
+                report.seconds.mesh += m;
+                report.seconds.electric += e;
+                report.seconds.fluid += fl;
+                report.seconds.solid += s;
+                report.remeshed |= rm;
+                Ok((forces, motion))
+            } else {
+                // Gauss–Seidel: fluid, then solid with the fluid's forces.
+                let (forces, m, e, fl, rm) = expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
+                report.seconds.mesh += m;
+                report.seconds.electric += e;
+                report.seconds.fluid += fl;
+                report.remeshed |= rm;
+                if forces.len() != n || !all_finite(&forces) {
+                    return Err(CouplingError::NonFinite {
+                        window: self.window,
+                        iteration: it,
+                        what: format!("fluid forces (length {}, expected {n})", forces.len()),
+                    });
+                }
+                let (motion, s) = expect_motion(self.solid.call(solid_request(
+                    dt,
+                    forces.clone(),
+                    damping,
+                    &iterate_velocity,
+                ))?)?;
+                report.seconds.solid += s;
+                Ok((forces, motion))
+            }
+        }
+    }
+
     /// Advances one time window of length `dt` (s). On `Err` the window is not advanced and both
     /// participants are back at the window start: the caller may retry, e.g. with a smaller dt.
     pub fn advance(&mut self, dt: f64) -> Result<WindowReport, CouplingError> {
@@ -738,6 +832,19 @@ impl Coupler {
             prediction.displacement.clone()
         };
         let mut x_next = vec![0.0; x.len()];
+        // The last iterate both participants evaluated (backtracking target): the accepted
+        // window-start state until the first evaluation succeeds.
+        let mut x_last: Vec<f64> = if parallel {
+            accepted
+                .displacement
+                .iter()
+                .chain(&accepted.forces)
+                .copied()
+                .collect()
+        } else {
+            accepted.displacement.clone()
+        };
+        let mut backtracks = 0usize;
         let max_it = if self.config.scheme == SchemeKind::Explicit {
             1
         } else {
@@ -764,82 +871,35 @@ impl Coupler {
                         return Err(self.fail_window(e));
                     }
                 }
-                let d = &x[..n];
-                let velocity = match self
-                    .solid
-                    .call(Request::SolidVelocity {
-                        dt,
-                        displacement: d.to_vec(),
-                    })
-                    .and_then(|r| expect_velocity(r, n))
-                {
-                    Ok(v) => v,
-                    Err(e) => return Err(self.fail_window(e)),
-                };
-                let damping = self.damping.as_deref();
-                let iterate_velocity = if damping.is_some() {
-                    velocity.clone()
-                } else {
-                    Vec::new()
-                };
-                let fluid_req = Request::FluidIteration {
-                    dt,
-                    move_mesh: move_each_iteration,
-                    displacement: d.to_vec(),
-                    velocity,
-                };
-                let outcome: Result<(Vec<f64>, InterfaceMotion), CouplingError> = (|| {
-                    if parallel {
-                        // Jacobi: both at once.
-                        self.fluid.post(fluid_req)?;
-                        self.solid.post(solid_request(
-                            dt,
-                            x[n..].to_vec(),
-                            damping,
-                            &iterate_velocity,
-                        ))?;
-                        let fr = self.fluid.collect();
-                        let sr = self.solid.collect();
-                        let (forces, m, e, fl, rm) = expect_forces(fr?, "fluid")?;
-                        let (motion, s) = expect_motion(sr?)?;
-                        report.seconds.mesh += m;
-                        report.seconds.electric += e;
-                        report.seconds.fluid += fl;
-                        report.seconds.solid += s;
-                        report.remeshed |= rm;
-                        Ok((forces, motion))
-                    } else {
-                        // Gauss–Seidel: fluid, then solid with the fluid's forces.
-                        let (forces, m, e, fl, rm) =
-                            expect_forces(self.fluid.call(fluid_req)?, "fluid")?;
-                        report.seconds.mesh += m;
-                        report.seconds.electric += e;
-                        report.seconds.fluid += fl;
-                        report.remeshed |= rm;
-                        if forces.len() != n || !all_finite(&forces) {
-                            return Err(CouplingError::NonFinite {
-                                window: self.window,
-                                iteration: it,
-                                what: format!(
-                                    "fluid forces (length {}, expected {n})",
-                                    forces.len()
-                                ),
-                            });
+                let (forces, motion) = loop {
+                    match self.evaluate(it, dt, &x, move_each_iteration, parallel, &mut report) {
+                        Ok(v) => break v,
+                        Err(CouplingError::Participant {
+                            participant,
+                            message,
+                        }) if pass == 0 && backtracks < self.config.max_backtracks => {
+                            // A participant failed on this iterate (e.g. the solid's Newton on
+                            // forces from a wild velocity): go halfway back toward the last
+                            // iterate it could evaluate and try again.
+                            backtracks += 1;
+                            report.backtracks += 1;
+                            warn!(
+                                window = self.window,
+                                iteration = it,
+                                participant = %participant,
+                                error = %message,
+                                backtrack = backtracks,
+                                "participant failed on the iterate: halving the step toward the last evaluated iterate"
+                            );
+                            if let Err(e) = self.both(Request::Restore) {
+                                return Err(self.fail_window(e));
+                            }
+                            for i in 0..x.len() {
+                                x[i] = x_last[i] + 0.5 * (x[i] - x_last[i]);
+                            }
                         }
-                        let (motion, s) = expect_motion(self.solid.call(solid_request(
-                            dt,
-                            forces.clone(),
-                            damping,
-                            &iterate_velocity,
-                        ))?)?;
-                        report.seconds.solid += s;
-                        Ok((forces, motion))
+                        Err(e) => return Err(self.fail_window(e)),
                     }
-                })(
-                );
-                let (forces, motion) = match outcome {
-                    Ok(v) => v,
-                    Err(e) => return Err(self.fail_window(e)),
                 };
                 if pass + 1 < passes {
                     first_output =
@@ -848,6 +908,7 @@ impl Coupler {
                 evaluated = Some((forces, motion));
             }
             let (forces, motion) = evaluated.expect("at least one pass");
+            x_last.clone_from(&x);
             if let Some(first) = first_output {
                 let second: Vec<f64> = motion.displacement.iter().chain(&forces).copied().collect();
                 let diff: Vec<f64> = first.iter().zip(&second).map(|(a, b)| a - b).collect();

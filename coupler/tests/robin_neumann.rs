@@ -348,3 +348,90 @@ fn rn_with_a_solid_that_cannot_do_it_is_a_config_error_naming_the_fix() {
         Err(CouplingError::Config(_))
     ));
 }
+
+/// A solid that fails (like a Newton on a crushed iterate) when the forces it is given exceed
+/// a bound.
+struct FragileSolid {
+    inner: SyntheticSolid,
+    max_force_norm: f64,
+}
+
+impl SolidParticipant for FragileSolid {
+    fn interface_len(&self) -> usize {
+        self.inner.interface_len()
+    }
+    fn reference_interface_coords(&self) -> Vec<f64> {
+        self.inner.reference_interface_coords()
+    }
+    fn interface_velocity(&self, dt: f64, d: &[f64]) -> Result<Vec<f64>, ParticipantError> {
+        self.inner.interface_velocity(dt, d)
+    }
+    fn begin_window(&mut self, t: f64, dt: f64) -> Result<(), ParticipantError> {
+        self.inner.begin_window(t, dt)
+    }
+    fn restore(&mut self) -> Result<(), ParticipantError> {
+        self.inner.restore()
+    }
+    fn solve(&mut self, dt: f64, f: &[f64]) -> Result<InterfaceMotion, ParticipantError> {
+        if norm(f) > self.max_force_norm {
+            return Err(ParticipantError(format!(
+                "forces {:.3e} N/m beyond what this solid survives",
+                norm(f)
+            )));
+        }
+        self.inner.solve(dt, f)
+    }
+    fn accept_window(&mut self) -> Result<(), ParticipantError> {
+        self.inner.accept_window()
+    }
+}
+
+#[test]
+fn a_participant_failing_on_a_wild_iterate_is_retried_halfway_back() {
+    // DN with IQN-ILS taking the plain step on what it has not learned (preCICE's standard,
+    // unlearned relaxation 1): the first iterations of the first window have translation
+    // gain ≈ 43, the fluid answers the thrown particle with forces ~40× the electrophoretic
+    // drag, and this solid fails beyond 10×. Halving back toward the last evaluated iterate
+    // keeps the forces survivable while the columns learn the rigid modes.
+    let m = model();
+    let slip_force = norm(&m.fluid_forces(&vec![0.0; m.dim()]));
+    let make = |backtracks: usize| {
+        let mut cfg = config(
+            SchemeKind::SerialImplicit,
+            InterfaceCondition::DirichletNeumann,
+        );
+        cfg.max_backtracks = backtracks;
+        Coupler::new(
+            cfg,
+            ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
+            ParticipantLink::inline_solid(FragileSolid {
+                inner: SyntheticSolid::new(m.clone()),
+                max_force_norm: 10.0 * slip_force,
+            }),
+            Box::new(IqnIls::new(IqnIlsConfig {
+                initial_relaxation: 1.0,
+                unlearned_relaxation: 1.0,
+                ..Default::default()
+            })),
+        )
+        .unwrap()
+    };
+    let windows = 5;
+    let mut strict = make(0);
+    match run(&mut strict, windows) {
+        Err(CouplingError::Participant { participant, .. }) => assert_eq!(participant, "solid"),
+        other => panic!("without backtracking the solid's failure ends the window: {other:?}"),
+    }
+    let mut c = make(6);
+    let mut hist = Vec::new();
+    let mut backtracks = 0;
+    for _ in 0..windows {
+        let r = c.advance(DT).expect("converges with backtracking");
+        backtracks += r.backtracks;
+        hist.push(c.state().displacement.clone());
+    }
+    eprintln!("backtracks over {windows} windows: {backtracks}");
+    assert!(backtracks > 0);
+    let e = max_rel_increment_diff(&hist, &monolithic(&m, windows));
+    assert!(e < 100.0 * TOL, "vs monolithic: {e:e}");
+}
