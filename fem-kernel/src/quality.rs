@@ -169,6 +169,244 @@ pub fn element_relative_det_j(mesh: &TriMesh, coords: &[[f64; 2]]) -> Vec<f64> {
         .collect()
 }
 
+/// Scale-free quality that sees both the shape and the curvature of a P2 element:
+/// `min det J / ((√3/2) · ℓ̄²)`, with `ℓ̄²` the mean squared corner-to-corner edge length.
+/// 1 for a straight equilateral element, smaller for skinny or strongly curved ones,
+/// ≤ 0 when inverted. `-∞` for a degenerate element (all corners coincide).
+pub fn det_j_shape_quality(coords: &[[f64; 2]; 6]) -> f64 {
+    let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+    let mean_l2 =
+        (l2(coords[0], coords[1]) + l2(coords[1], coords[2]) + l2(coords[2], coords[0])) / 3.0;
+    if !(mean_l2 > 0.0) {
+        return f64::NEG_INFINITY;
+    }
+    min_det_j(coords) / (0.5 * 3f64.sqrt() * mean_l2)
+}
+
+/// `a` better than `b` (both sorted ascending): larger at the first entry where they
+/// differ by more than 1e-9 (NaN counts as worst).
+fn lexicographically_better(a: &[f64], b: &[f64]) -> bool {
+    for (&x, &y) in a.iter().zip(b) {
+        let x = if x.is_nan() { f64::NEG_INFINITY } else { x };
+        let y = if y.is_nan() { f64::NEG_INFINITY } else { y };
+        if x > y + 1e-9 {
+            return true;
+        }
+        if x < y - 1e-9 {
+            return false;
+        }
+    }
+    false
+}
+
+/// A node move is kept when it leaves fewer of the node's elements inverted, or as
+/// many and a lexicographically better sorted quality list: a move never inverts an
+/// element that was valid, even while a hopeless neighbour stays inverted.
+fn locally_better(q: &[f64], best: &[f64]) -> bool {
+    let inverted = |v: &[f64]| v.iter().filter(|&&x| !(x > 0.0)).count();
+    let (a, b) = (inverted(q), inverted(best));
+    a < b || (a == b && lexicographically_better(q, best))
+}
+
+/// What [`repair_curved_elements`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurvedRepairReport {
+    /// Elements whose smallest relative `det J` was below the target before the repair.
+    pub n_poor_before: usize,
+    /// Elements still below the target after it.
+    pub n_poor_after: usize,
+    /// Smallest relative `det J` over the elements examined, before (1 = straight, ≤ 0 inverted).
+    pub worst_before: f64,
+    /// The same after the repair (over the same elements and their neighbours).
+    pub worst_after: f64,
+    /// Number of node moves accepted.
+    pub moves: usize,
+}
+
+/// Repair the elements of `mesh` whose curved P2 map is poor (smallest relative
+/// `det J` below `target`, see [`min_relative_det_j`]) by moving the **free** nodes
+/// around them: every node that is not on a boundary edge of `mesh.boundary`
+/// (interior vertices and interior edge nodes). Boundary nodes, hence the given
+/// curved boundary edges, are never moved.
+///
+/// This is what a curved boundary edge needs when its P2 node lies far off the
+/// chord midpoint (relative to the edge length), as on a strongly bent, compressed
+/// particle tip: the straight-sided element a Delaunay mesher builds on that edge
+/// folds near a corner, while a suitably placed apex and suitably curved interior
+/// edges give a valid element. Per poor element, a compass (pattern) search moves
+/// its free nodes — then, if that is not enough, also the free nodes of the elements
+/// sharing its corners — to maximise the smallest [`det_j_shape_quality`] of every
+/// element touching a moved node; a move is kept only if that minimum increases, so
+/// no element gets worse than the worst one it started from.
+///
+/// A curved boundary edge whose P2 node is displaced along its chord by more than a
+/// quarter of the edge length has its tangent reversed at one end: no straight-sided
+/// element on it is valid, only curved interior edges can follow it, and the result
+/// stays poor (counted in [`CurvedRepairReport::n_poor_after`] when below `target`).
+pub fn repair_curved_elements(mesh: &mut TriMesh, target: f64) -> CurvedRepairReport {
+    let ne = mesh.elements.len();
+    let n = mesh.nodes.len();
+    let mut report = CurvedRepairReport {
+        worst_before: f64::INFINITY,
+        worst_after: f64::INFINITY,
+        ..Default::default()
+    };
+    let rel = |m: &TriMesh, e: usize| min_relative_det_j(&m.element_coords(e));
+    let poor: Vec<usize> = (0..ne)
+        .filter(|&e| {
+            let r = rel(mesh, e);
+            report.worst_before = report.worst_before.min(r);
+            !(r >= target)
+        })
+        .collect();
+    report.n_poor_before = poor.len();
+    if poor.is_empty() {
+        report.worst_after = report.worst_before;
+        return report;
+    }
+    let mut fixed = vec![false; n];
+    for b in &mesh.boundary {
+        for &k in &b.nodes {
+            fixed[k] = true;
+        }
+    }
+    let mut elements_of: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (e, el) in mesh.elements.iter().enumerate() {
+        for &k in el {
+            elements_of[k].push(e);
+        }
+    }
+    // Interior edge nodes of each vertex (they follow half of a vertex move).
+    let mut edge_nodes_of: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for el in &mesh.elements {
+        for (k, &(i, j)) in crate::mesh::EDGE_CORNERS.iter().enumerate() {
+            let m = el[3 + k];
+            if !fixed[m] {
+                for c in [el[i], el[j]] {
+                    if !edge_nodes_of[c].contains(&m) {
+                        edge_nodes_of[c].push(m);
+                    }
+                }
+            }
+        }
+    }
+    let n_vertices = mesh.n_vertices;
+    let dirs: [[f64; 2]; 8] = {
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        [
+            [1.0, 0.0],
+            [r, r],
+            [0.0, 1.0],
+            [-r, r],
+            [-1.0, 0.0],
+            [-r, -r],
+            [0.0, -1.0],
+            [r, -r],
+        ]
+    };
+    let mut touched: Vec<usize> = Vec::new();
+    for &e in &poor {
+        if rel(mesh, e) >= target {
+            continue; // mended while repairing a neighbour
+        }
+        let el = mesh.elements[e];
+        let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+        let c = mesh.corner_coords(e);
+        let h = ((l2(c[0], c[1]) + l2(c[1], c[2]) + l2(c[2], c[0])) / 3.0).sqrt();
+        // Free nodes of the element and of the elements sharing one of its corners.
+        let mut free: Vec<usize> = Vec::new();
+        for &corner in &el[..3] {
+            for &f in &elements_of[corner] {
+                for &k in &mesh.elements[f] {
+                    if !fixed[k] && !free.contains(&k) {
+                        free.push(k);
+                    }
+                }
+            }
+        }
+        // The element's own nodes first.
+        free.sort_by_key(|k| !el.contains(k));
+        // Gauss–Seidel sweeps of local max–min smoothing: each node in turn moves
+        // to raise the worst quality of the elements it belongs to (see
+        // `locally_better`). A move never lowers that local minimum nor inverts a
+        // valid element, so the region's worst element never gets worse.
+        for _sweep in 0..12 {
+            let mut moved = false;
+            for &k in &free {
+                let followers: &[usize] = if k < n_vertices {
+                    &edge_nodes_of[k]
+                } else {
+                    &[]
+                };
+                // Qualities of the node's elements, worst first: compared
+                // lexicographically, so a move that lifts the worst element may not
+                // push the second worst below it, and so on.
+                let local = |m: &TriMesh| {
+                    let mut q: Vec<f64> = elements_of[k]
+                        .iter()
+                        .map(|&f| det_j_shape_quality(&m.element_coords(f)))
+                        .collect();
+                    q.sort_by(f64::total_cmp);
+                    q
+                };
+                let mut best = local(mesh);
+                let mut step = 0.25 * h;
+                while step > 1e-3 * h {
+                    let origin = mesh.nodes[k];
+                    let origin_f: Vec<[f64; 2]> =
+                        followers.iter().map(|&m| mesh.nodes[m]).collect();
+                    let mut best_dir = None;
+                    for (i, d) in dirs.iter().enumerate() {
+                        mesh.nodes[k] = [origin[0] + step * d[0], origin[1] + step * d[1]];
+                        for (&m, p) in followers.iter().zip(&origin_f) {
+                            mesh.nodes[m] = [p[0] + 0.5 * step * d[0], p[1] + 0.5 * step * d[1]];
+                        }
+                        let q = local(mesh);
+                        if locally_better(&q, &best) {
+                            best = q;
+                            best_dir = Some(i);
+                        }
+                    }
+                    mesh.nodes[k] = origin;
+                    for (&m, &p) in followers.iter().zip(&origin_f) {
+                        mesh.nodes[m] = p;
+                    }
+                    match best_dir {
+                        Some(i) => {
+                            let d = dirs[i];
+                            mesh.nodes[k] = [origin[0] + step * d[0], origin[1] + step * d[1]];
+                            for (&m, p) in followers.iter().zip(&origin_f) {
+                                mesh.nodes[m] =
+                                    [p[0] + 0.5 * step * d[0], p[1] + 0.5 * step * d[1]];
+                            }
+                            report.moves += 1;
+                            moved = true;
+                        }
+                        None => step *= 0.5,
+                    }
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        for &k in &free {
+            touched.extend_from_slice(&elements_of[k]);
+        }
+        touched.push(e);
+    }
+    touched.sort_unstable();
+    touched.dedup();
+    for &e in &touched {
+        let r = rel(mesh, e);
+        report.worst_after = report.worst_after.min(r);
+        if !(r >= target) {
+            report.n_poor_after += 1;
+        }
+    }
+    report
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -904,6 +904,18 @@ pub fn mesh_fluid_around_interface(
     interface_nodes: &[[f64; 2]],
     sizing: &MeshSizing,
 ) -> Result<(TriMesh, Vec<usize>), MeshError> {
+    mesh_fluid_around_interface_with(channel, interface_nodes, sizing, &RefineOptions::default())
+}
+
+/// As [`mesh_fluid_around_interface`] with explicit refinement options (e.g. the
+/// repair of elements on strongly curved interface edges,
+/// [`RefineOptions::repair_min_relative_det_j`], switched off or set to another target).
+pub fn mesh_fluid_around_interface_with(
+    channel: &ChannelSpec,
+    interface_nodes: &[[f64; 2]],
+    sizing: &MeshSizing,
+    options: &RefineOptions,
+) -> Result<(TriMesh, Vec<usize>), MeshError> {
     let t0 = std::time::Instant::now();
     channel.validate()?;
     sizing.validate()?;
@@ -954,7 +966,7 @@ pub fn mesh_fluid_around_interface(
         parts: parts_list(true, false),
         loops: vec![DiscreteLoop::from_closed_chain(&outer)?, hole],
     };
-    let m = mesh_planar_domain(&domain, &size, &RefineOptions::default())?;
+    let m = mesh_planar_domain(&domain, &size, options)?;
     tracing::info!(
         fluid_nodes = m.mesh.n_nodes(),
         fluid_elements = m.mesh.n_elements(),

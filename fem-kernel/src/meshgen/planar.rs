@@ -142,6 +142,13 @@ pub struct RefineOptions {
     /// re-runs the whole refinement, so chasing the last few slightly-too-large
     /// triangles costs a full pass).
     pub size_tolerance_fraction: f64,
+    /// Elements whose curved P2 map has a smallest relative `det J` below this
+    /// (dimensionless, 1 = straight; see [`crate::quality::min_relative_det_j`]) get
+    /// their interior nodes moved by [`crate::quality::repair_curved_elements`]: a
+    /// loop edge whose P2 node lies far off its chord midpoint (a strongly curved or
+    /// compressed boundary given by a solid) needs a well-placed apex and curved
+    /// interior edges. 0 disables the repair (an inverted element is then an error).
+    pub repair_min_relative_det_j: f64,
 }
 
 impl Default for RefineOptions {
@@ -152,6 +159,7 @@ impl Default for RefineOptions {
             max_vertices: 5_000_000,
             max_size_passes: 40,
             size_tolerance_fraction: 1e-2,
+            repair_min_relative_det_j: 0.5,
         }
     }
 }
@@ -469,7 +477,7 @@ pub fn mesh_planar_domain(
                 .collect()
         })
         .collect();
-    let mesh = TriMesh {
+    let mut mesh = TriMesh {
         nodes,
         n_vertices,
         elements,
@@ -477,18 +485,59 @@ pub fn mesh_planar_domain(
         parts: domain.parts.clone(),
     };
     mesh.validate().map_err(MeshError::InvalidInput)?;
+    if options.repair_min_relative_det_j > 0.0 {
+        let r =
+            crate::quality::repair_curved_elements(&mut mesh, options.repair_min_relative_det_j);
+        if r.n_poor_before > 0 {
+            tracing::debug!(
+                poor_before = r.n_poor_before,
+                poor_after = r.n_poor_after,
+                worst_before = r.worst_before,
+                worst_after = r.worst_after,
+                moves = r.moves,
+                "meshgen: repaired elements on strongly curved boundary edges"
+            );
+        }
+    }
     check_not_inverted(&mesh)?;
     Ok(PlanarMesh { mesh, loop_nodes })
 }
 
-/// Error if any element is inverted: corner area ≤ 0, or (for elements with a
-/// boundary edge, the only ones whose edge nodes may be off the chord midpoint)
-/// a non-positive P2 Jacobian at the sample points of [`crate::quality`].
+/// Error if any element is inverted: corner area ≤ 0, or a non-positive P2
+/// Jacobian at the sample points of [`crate::quality`] (every element: after
+/// [`crate::quality::repair_curved_elements`] interior edges may be curved too).
+/// The message gives, for an element on a boundary edge, that edge's P2 node offset
+/// from the chord midpoint along and across the chord, relative to its length.
 pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
     let bad = |e: usize, d: f64| {
+        let mut edge_info = String::new();
+        for b in mesh.boundary.iter().filter(|b| b.element == e) {
+            let (p, q, m) = (
+                mesh.nodes[b.nodes[0]],
+                mesh.nodes[b.nodes[1]],
+                mesh.nodes[b.nodes[2]],
+            );
+            let t = [q[0] - p[0], q[1] - p[1]];
+            let l2 = t[0] * t[0] + t[1] * t[1];
+            let o = [m[0] - 0.5 * (p[0] + q[0]), m[1] - 0.5 * (p[1] + q[1])];
+            let along = (o[0] * t[0] + o[1] * t[1]) / l2;
+            let across = (t[0] * o[1] - t[1] * o[0]) / l2;
+            edge_info += &format!(
+                "; its boundary edge (length {:.3e}) has its P2 node off the chord midpoint by \
+                 {along:.3} along and {across:.3} across the chord (relative to the length{})",
+                l2.sqrt(),
+                if along.abs() > 0.25 {
+                    ": beyond 1/4 along the chord the P2 edge's tangent reverses at one end, \
+                     and only curved interior edges can follow it"
+                } else {
+                    ""
+                }
+            );
+        }
         MeshError::InvertedElement(format!(
-            "element {e} (corners {:?}) has relative det J = {d:.3e} ≤ 0: the boundary \
-             is too coarse for its curvature; refine h near curved boundaries",
+            "element {e} (corners {:?}) has relative det J = {d:.3e} ≤ 0{edge_info}: the \
+             boundary is too coarse for its curvature, or its P2 nodes are too far from the \
+             edge midpoints; refine h near curved boundaries",
             mesh.corner_coords(e)
         ))
     };
@@ -497,11 +546,9 @@ pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
         if !(a > 0.0) {
             return Err(bad(e, a));
         }
-    }
-    for b in &mesh.boundary {
-        let d = crate::quality::min_relative_det_j(&mesh.element_coords(b.element));
+        let d = crate::quality::min_relative_det_j(&mesh.element_coords(e));
         if !(d > 0.0) {
-            return Err(bad(b.element, d));
+            return Err(bad(e, d));
         }
     }
     Ok(())
