@@ -177,6 +177,8 @@ pub struct TurekHronOptions {
     pub max_coupling_iterations: usize,
     /// Solid time integration of the unsteady cases.
     pub solid_integrator: TimeIntegration,
+    /// Explicit mesh sizes (overrides `resolution` when set).
+    pub sizing: Option<TurekHronSizing>,
 }
 
 impl TurekHronOptions {
@@ -197,9 +199,10 @@ impl TurekHronOptions {
                 10.0
             },
             ramp_time: if case.is_steady() { 0.0 } else { 2.0 },
-            coupling_tolerance: if case.is_steady() { 1e-8 } else { 1e-3 },
+            coupling_tolerance: if case.is_steady() { 1e-6 } else { 1e-3 },
             max_coupling_iterations: if case.is_steady() { 100 } else { 60 },
             solid_integrator: TimeIntegration::NewmarkAverageAcceleration,
+            sizing: None,
         }
     }
 
@@ -503,7 +506,9 @@ impl TurekHronRun {
         options.validate()?;
         let case = options.case;
         let geometry = TurekHronGeometry::standard();
-        let sizing = TurekHronSizing::from_resolution(options.resolution);
+        let sizing = options
+            .sizing
+            .unwrap_or_else(|| TurekHronSizing::from_resolution(options.resolution));
         let mesh = mesh_turek_hron(&geometry, &sizing).map_err(|e| format!("mesh: {e}"))?;
         // Fluid: cylinder + flag as one interface part (flag nodes first).
         let mut fluid_mesh = mesh.fluid.clone();
@@ -555,8 +560,8 @@ impl TurekHronRun {
             ..Default::default()
         };
         let fluid_options = FluidSolverOptions {
-            picard_iterations: if case.is_steady() { 3 } else { 1 },
-            nonlinear_tolerance: if case.is_steady() { 1e-10 } else { 1e-8 },
+            picard_iterations: 1,
+            nonlinear_tolerance: if case.is_steady() { 1e-9 } else { 1e-8 },
             ..Default::default()
         };
         let solver = FluidSolver::new(
@@ -747,13 +752,23 @@ pub struct SteadyResult {
     pub seconds: f64,
 }
 
-/// FSI1 by one steady coupled window (see the module docs).
+/// FSI1 by one steady coupled window (see the module docs) at `resolution`.
 pub fn solve_fsi1(resolution: f64) -> Result<SteadyResult, String> {
-    let t0 = Instant::now();
-    let options = TurekHronOptions {
+    solve_fsi1_with(TurekHronOptions {
         resolution,
         ..TurekHronOptions::new(TurekHronCase::Fsi1)
-    };
+    })
+}
+
+/// FSI1 by one steady coupled window with explicit options (`case` must be FSI1).
+pub fn solve_fsi1_with(options: TurekHronOptions) -> Result<SteadyResult, String> {
+    let t0 = Instant::now();
+    if options.case != TurekHronCase::Fsi1 {
+        return Err(format!(
+            "solve_fsi1_with: case is {:?}; the steady solve is for Fsi1 only",
+            options.case
+        ));
+    }
     let mut run = TurekHronRun::new(options)?;
     let sample = run.step(1.0)?;
     let (fluid_nodes, solid_nodes, _) = run.sizes();

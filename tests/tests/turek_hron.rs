@@ -1,0 +1,164 @@
+//! Turek–Hron FSI1 (Turek & Hron 2006): steady flag behind a cylinder at Re = 20, the whole
+//! partitioned chain (mesh generator, Navier–Stokes ALE, SVK solid, harmonic extension,
+//! serial-implicit coupler with IQN-ILS) against the published values
+//! u(A) = (0.0227e-3, 0.8209e-3) m, drag 14.295 N/m, lift 0.7638 N/m.
+//!
+//! Mesh study (`fsi1_mesh_study`, release, 2-core machine; errors against the reference):
+//!
+//! | resolution | fluid nodes | flag cells | u_x(A) | u_y(A) | drag | lift | s |
+//! |---|---|---|---|---|---|---|---|
+//! | 1.5 | 9 087 | 30 × 4 | −0.35 % | +0.13 % | −0.031 % | +0.56 % | 14 |
+//! | 2 | 14 836 | 40 × 6 | −0.40 % | +2.02 % | −0.013 % | +0.38 % | 13 |
+//! | 2.5 | 21 598 | 50 × 6 | −0.04 % | −1.80 % | −0.015 % | +0.13 % | 25 |
+//! | 3 | 29 480 | 60 × 8 | −0.04 % | −1.67 % | −0.015 % | +0.12 % | 50 |
+//! | 4 | 50 141 | 80 × 10 | +0.09 % | −2.61 % | −0.010 % | +0.05 % | 66 |
+//! | fluid 3, flag 120 × 8 | 34 088 | 120 × 8 | −0.14 % | −0.16 % | −0.012 % | +0.14 % | 135 |
+//!
+//! Drag, lift and u_x(A) converge to well within 1 %. u_y(A) does not settle below ±3 %
+//! on these meshes: it is set by the flag's share of the lift (≈ 0.17 N/m of 0.76 from the
+//! cantilever formula; a 1 % change of u_y(A) is a 0.0017 N/m change, 0.2 % of the total
+//! lift), which depends on the resolution of the flag's tip corners (flag 30 × 4 → 30 × 8 at
+//! the same fluid sizes moves u_y(A) by −3.2 %). The flag alone is mesh-converged to 0.6 %
+//! (`flag_traction_mesh_study`: u_y(A) under a uniform 0.5 Pa top traction is −8.453e-4 m
+//! at 30 × 4 and −8.506e-4 m at 120 × 8), so the scatter is the fluid's. The CI test
+//! therefore asserts u_y(A) within 3 % (the measured mesh scatter), the rest within 1 %.
+
+use cases::turek_hron::{reference, TurekHronCase, TurekHronOptions, TurekHronRun};
+use fem_kernel::meshgen::TurekHronSizing;
+
+fn rel(got: f64, want: f64) -> f64 {
+    (got / want - 1.0).abs()
+}
+
+#[test]
+fn fsi1_steady_against_turek_hron() {
+    let mut run = TurekHronRun::new(TurekHronOptions {
+        resolution: 2.5,
+        ..TurekHronOptions::new(TurekHronCase::Fsi1)
+    })
+    .unwrap();
+    let s = run.step(1.0).unwrap();
+    let u = reference::FSI1_DISPLACEMENT_A;
+    eprintln!(
+        "FSI1 (resolution 2.5, {} fluid nodes): u(A) = ({:.4e}, {:.4e}) m, drag {:.4}, lift {:.4} N/m, {} coupling iterations",
+        run.sizes().0, s.displacement_a[0], s.displacement_a[1], s.drag, s.lift, s.iterations
+    );
+    // the fluid mesh follows the flag: the fluid node at A moved with the solid's A
+    {
+        let f = run.fluid.lock().unwrap();
+        let x = f.solver.mesh().nodes[run.mesh.point_a_fluid];
+        let x0 = run.mesh.fluid.nodes[run.mesh.point_a_fluid];
+        for c in 0..2 {
+            assert!(
+                (x[c] - x0[c] - s.displacement_a[c]).abs() < 1e-6 * u[1],
+                "fluid A moved by {:?}, solid A by {:?}",
+                [x[0] - x0[0], x[1] - x0[1]],
+                s.displacement_a
+            );
+        }
+    }
+    // measured −0.015 %, converged to 0.01 % (module docs)
+    assert!(rel(s.drag, reference::FSI1_DRAG) < 1e-3, "drag {}", s.drag);
+    // measured +0.13 %
+    assert!(rel(s.lift, reference::FSI1_LIFT) < 1e-2, "lift {}", s.lift);
+    // measured −0.04 %
+    assert!(
+        rel(s.displacement_a[0], u[0]) < 1e-2,
+        "u_x(A) {}",
+        s.displacement_a[0]
+    );
+    // measured −1.8 %; 3 % = the mesh scatter of u_y(A) (module docs), not 1 %
+    assert!(
+        rel(s.displacement_a[1], u[1]) < 3e-2,
+        "u_y(A) {}",
+        s.displacement_a[1]
+    );
+    run.coupler.shutdown();
+}
+
+#[test]
+#[ignore = "mesh study, prints a table"]
+fn fsi1_mesh_study() {
+    let base = |r: f64| TurekHronSizing::from_resolution(r);
+    let mut rows = Vec::new();
+    for (name, sz) in [
+        ("r1.5", base(1.5)),
+        ("r2", base(2.0)),
+        ("r2.5", base(2.5)),
+        ("r3", base(3.0)),
+        ("r4", base(4.0)),
+        (
+            "fluid r3, flag 120x8",
+            TurekHronSizing {
+                flag_cells: 120,
+                flag_layers: 8,
+                ..base(3.0)
+            },
+        ),
+    ] {
+        let r = cases::turek_hron::solve_fsi1_with(TurekHronOptions {
+            sizing: Some(sz),
+            ..TurekHronOptions::new(TurekHronCase::Fsi1)
+        })
+        .unwrap();
+        let s = r.sample;
+        let line = format!(
+            "{name:24} fluid {:6} solid {:5}: ux {:.4e} ({:+.2}%) uy {:.4e} ({:+.2}%) drag {:.4} ({:+.3}%) lift {:.4} ({:+.2}%) it {} {:.1}s",
+            r.fluid_nodes, r.solid_nodes,
+            s.displacement_a[0], 100.0 * (s.displacement_a[0] / reference::FSI1_DISPLACEMENT_A[0] - 1.0),
+            s.displacement_a[1], 100.0 * (s.displacement_a[1] / reference::FSI1_DISPLACEMENT_A[1] - 1.0),
+            s.drag, 100.0 * (s.drag / reference::FSI1_DRAG - 1.0),
+            s.lift, 100.0 * (s.lift / reference::FSI1_LIFT - 1.0),
+            s.iterations, r.seconds
+        );
+        eprintln!("{line}");
+        rows.push(line);
+    }
+}
+
+#[test]
+#[ignore = "solid-only mesh study of the flag under a uniform traction, prints a table"]
+fn flag_traction_mesh_study() {
+    use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry};
+    use solid_solver::*;
+    for (nx, ny) in [(30, 4), (30, 8), (60, 6), (80, 10), (120, 8)] {
+        let sz = TurekHronSizing {
+            flag_cells: nx,
+            flag_layers: ny,
+            ..TurekHronSizing::from_resolution(1.0)
+        };
+        let m = mesh_turek_hron(&TurekHronGeometry::standard(), &sz).unwrap();
+        let cfg = SolidConfig {
+            material: MaterialModel::StVenantKirchhoff {
+                shear_modulus: 0.5e6,
+                poisson_ratio: 0.4,
+            },
+            density: 1000.0,
+            time_integration: TimeIntegration::QuasiStatic,
+            supports: vec![Support::clamped("clamped")],
+            gravity: [0.0, 0.0],
+            tractions: vec![],
+            newton: NewtonSettings {
+                max_residual_growth: 1e5,
+                ..NewtonSettings::default()
+            },
+            quadrature_degree: 4,
+        };
+        // nodal forces of a uniform downward traction 0.5 Pa on the top face (P2: 1/6, 2/3, 1/6)
+        let iface = m.interface.solid_nodes.clone();
+        let top = m.solid.part_id("top").unwrap();
+        let mut f = vec![[0.0; 2]; iface.len()];
+        let slot = |k: usize| iface.iter().position(|&n| n == k).unwrap();
+        for e in m.solid.part_edges(top) {
+            let (p, q) = (m.solid.nodes[e.nodes[0]], m.solid.nodes[e.nodes[1]]);
+            let l = (q[0] - p[0]).hypot(q[1] - p[1]);
+            f[slot(e.nodes[0])][1] -= 0.5 * l / 6.0;
+            f[slot(e.nodes[1])][1] -= 0.5 * l / 6.0;
+            f[slot(e.nodes[2])][1] -= 0.5 * l * 2.0 / 3.0;
+        }
+        let mut s = HyperelasticSolid::new(m.solid.clone(), iface, cfg).unwrap();
+        s.solve_static(&f).unwrap();
+        let u = s.displacement()[m.point_a_solid];
+        eprintln!("flag {nx:3} x {ny:2}: u(A) = ({:.6e}, {:.6e})", u[0], u[1]);
+    }
+}
