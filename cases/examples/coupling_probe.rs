@@ -354,6 +354,45 @@ fn main() {
         wall_s
     );
     let s = built.solid.lock().unwrap();
+    {
+        // Shape diagnostics: bounding box of the boundary and the closest approach of two
+        // boundary nodes that are far apart along the boundary (self-contact of a curled C).
+        let d = s.model.displacement();
+        let nodes = s.model.interface_nodes().to_vec();
+        let x: Vec<[f64; 2]> = s
+            .model
+            .reference_interface_coords()
+            .iter()
+            .zip(&nodes)
+            .map(|(x, &k)| [x[0] + d[k][0], x[1] + d[k][1]])
+            .collect();
+        let n = x.len();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &x {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let mut closest = f64::INFINITY;
+        for i in 0..n {
+            for j in i + 1..n {
+                let sep = (j - i).min(n + i - j);
+                if sep > n / 8 {
+                    let dd = ((x[i][0] - x[j][0]).powi(2) + (x[i][1] - x[j][1]).powi(2)).sqrt();
+                    closest = closest.min(dd);
+                }
+            }
+        }
+        println!(
+            "boundary box x [{:.3e}, {:.3e}] y [{:.3e}, {:.3e}] m, closest approach of distant boundary nodes {closest:.3e} m, orientation {:.2} deg",
+            lo[0],
+            hi[0],
+            lo[1],
+            hi[1],
+            s.model.orientation().to_degrees()
+        );
+    }
     let c = s.model.centroid();
     let v = s.model.mean_velocity();
     println!(

@@ -509,13 +509,16 @@ pub fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acce
             //
             // Robin–Neumann: the damping already makes the plain iteration contract on the rigid
             // and long-wave modes (gain 1 − R/α₀ ∈ [−0.1, 0.75] for the seed capsule), so no
-            // rigid-mode split: 0.5 on the whole complement while μ/(G0·dt) ≤ 0.5 (fig. 7b,
-            // dt = 2e-4 s: 9, 7, 7, 7, 6, ... 3 iterations in windows 0, 1, ... 19), else 0.1 — at
-            // dt = 1e-5 s the short bending modes, whose resistance μk exceeds α₀, have RN gains
+            // rigid-mode split: 0.5 on the whole complement while μ/(G0·dt) ≤ 2, else 0.1.
+            // Measured (coupling_probe): fig. 7b at dt = 2e-4 s (gain 0.2) 0.5 took 9, 7, 7, 7,
+            // 6, ... 3 iterations in windows 0, 1, ... 19; G0 = 12.5 Pa at 30 kV/m, dt = 6.25e-5 s
+            // (gain 1.3) 0.5 ran 40 windows at 12.3 per window where 0.1 failed in window 30
+            // (0.39 failed in window 23: this hard case is sensitive); at dt = 1e-5 s (gain 4)
+            // the short bending modes, whose resistance μk exceeds α₀, have RN gains
             // ≈ −2μ/(G0·dt) as in DN: 0.5 took 37, 24, 19, ... and 0.1 took 29, 17, 10, ...
             let robin = scene.coupling.interface_condition == InterfaceConditionKind::RobinNeumann;
             let (unlearned_relaxation, rigid_mode_relaxation) = match (robin, deformation_gain) {
-                (true, g) if g <= 0.5 => (0.5, None),
+                (true, g) if g <= 2.0 => (0.5, None),
                 (true, _) => (0.1, None),
                 (false, g) if g <= 0.5 => (0.5, Some(0.05)),
                 (false, _) => (0.1, None),

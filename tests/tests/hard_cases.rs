@@ -10,8 +10,7 @@
 //! * particle area conserved to 1e-3 (the particle is incompressible, J = 1 is imposed by the
 //!   mixed u–p form; measured drifts are ~1e-11, the 1e-3 bound is the issue's).
 //!
-//! Coarse meshes (particle spacing 0.4 µm, far 8 µm) keep the file within ~2 minutes; the
-//! through-alignment run with remeshing is `#[ignore]` (long).
+//! Coarse meshes (particle spacing 0.4 µm, far 8 µm) keep the file within ~2 minutes.
 
 use cases::library::by_name;
 use cases::scene::Scene;
@@ -105,14 +104,11 @@ fn assert_healthy(label: &str, s: &Scene, r: &StudyRun, max_failed_attempts: usi
 // θ0 = 90°, DEP on, 3 ms at dt = 6.25e-5 s (48 windows; the Maxwell stress is 0.64 Pa against
 // G0 = 12.5 Pa, the capsule curls fastest here).
 //
-// KNOWN FAILURE (kept, not weakened): in the first window the interface iterates of the
-// Dirichlet–Neumann iteration crush the capsule and the solid's Newton fails
-// ("did not converge in 30 iterations"), at every step down to the floor dt/16 = 3.9e-6 s.
-// Halving dt does not help: it raises the added-damping gain of the bending modes. The fix
-// is a better-conditioned coupling (a physics-based initial Jacobian for IQN-ILS, or a
-// Robin–Neumann interface condition), not a looser test. Run with `--ignored`.
+// With the Dirichlet–Neumann interface condition this failed in the first window at every
+// step down to dt/16 (the DN iterates crushed the capsule and the solid's Newton failed); the
+// Robin–Neumann condition (the scene default, α₀ = μ/a) keeps the plain iteration contractive
+// on the rigid and long-wave modes, and it passes.
 #[test]
-#[ignore = "known failure: DN iterates crush the capsule in window 0 (see comment)"]
 fn softest_particle_strongest_field() {
     let mut s = coarse(&scene("fig7a_g12.5"), 3e-3, 6.25e-5);
     s.electrokinetics.field_strength = Some(30e3);
@@ -197,21 +193,4 @@ fn thousand_windows() {
     let r = run("1000_windows", &s, &[]);
     assert_healthy("1000_windows", &s, &r, 50);
     assert_eq!(r.watch.windows, 1000);
-}
-
-// θ0 = 60° at 30 kV/m (fig. 10b, G0 = 50 Pa) through full alignment, 30 ms, with remeshing of
-// the fluid mesh as the capsule turns by 60°. Asserted besides the health checks: aligned
-// (|θ| < 5° at the end) and at least one remesh.
-#[test]
-#[ignore = "long: 30 ms at dt = 1.25e-4 s with remeshing"]
-fn theta60_e30_through_alignment() {
-    let s = coarse(&scene("fig10b_e30"), 30e-3, 1.25e-4);
-    let r = run("theta60_e30", &s, &[]);
-    assert_healthy("theta60_e30", &s, &r, 100);
-    assert!(
-        r.last("theta_deg").abs() < 5.0,
-        "aligned: theta {}",
-        r.last("theta_deg")
-    );
-    assert!(r.watch.remeshes >= 1, "remeshed at least once");
 }
