@@ -501,13 +501,25 @@ impl MeshMotion {
                         min_angle_deg = self.quality.min_angle_deg,
                         "remeshing failed; continuing with the moved mesh"
                     ),
+                    // Inverted and not remeshable: last resort, untangle the moved mesh
+                    // in place (same topology, interior nodes only).
+                    Err(e) if !force_remesh && self.untangle(det_trigger) => tracing::warn!(
+                        error = %e,
+                        min_relative_det_j = self.quality.min_relative_det_j,
+                        "remeshing failed; continuing with the moved mesh, untangled"
+                    ),
                     Err(e) => return Err(e),
                 }
-            } else if inverted {
+            } else if inverted && !self.untangle(det_trigger) {
                 return Err(MeshMotionError::Inverted {
                     n_inverted: self.quality.n_inverted,
                     detail: format!("min relative det J {:.3e}", self.quality.min_relative_det_j),
                 });
+            } else if inverted {
+                tracing::warn!(
+                    min_relative_det_j = self.quality.min_relative_det_j,
+                    "moved mesh was inverted; untangled in place (remeshing is disabled)"
+                );
             } else {
                 tracing::warn!(
                     min_angle_deg = self.quality.min_angle_deg,
@@ -545,6 +557,32 @@ impl MeshMotion {
             remeshed,
             timings: self.timings,
         })
+    }
+
+    /// Move the interior nodes of the current (moved) mesh to repair its inverted and
+    /// poor elements ([`fem_kernel::quality::repair_curved_elements`] with `target`;
+    /// interface, wall and opening nodes stay). Keeps the result and returns true
+    /// when no element is inverted afterwards; otherwise leaves the mesh as it was.
+    fn untangle(&mut self, target: f64) -> bool {
+        let mut m = self.reference.clone();
+        m.nodes.clone_from(&self.coords);
+        let r = fem_kernel::quality::repair_curved_elements(&mut m, target.max(1e-3));
+        let q = mesh_quality_at(&m, &m.nodes);
+        tracing::debug!(
+            poor_before = r.n_poor_before,
+            poor_after = r.n_poor_after,
+            worst_before = r.worst_before,
+            worst_after = r.worst_after,
+            n_inverted = q.n_inverted,
+            "untangling the moved mesh"
+        );
+        if q.n_inverted == 0 {
+            self.coords = m.nodes;
+            self.quality = q;
+            true
+        } else {
+            false
+        }
     }
 
     fn remesh(

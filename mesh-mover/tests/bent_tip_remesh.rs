@@ -316,3 +316,79 @@ fn a_collapsed_tip_edge_node_is_reported_with_its_offsets() {
         }
     }
 }
+
+/// The mover's last resort: a moved mesh inverted by a wrinkled interface edge, with
+/// no remesher (or a remesh that fails), is untangled in place instead of stopping the
+/// run. The seed capsule (90°) gets the fig. 8a wrinkle on its top tip in one step.
+#[test]
+fn moved_mesh_inverted_by_a_wrinkle_is_untangled_in_place() {
+    use mesh_mover::{MeshMotion, MeshMotionParams};
+    let m = fem_kernel::meshgen::channel::mesh_channel_with_particle(
+        &channel(),
+        Some(&fem_kernel::meshgen::channel::ParticleSpec {
+            shape: fem_kernel::meshgen::channel::ParticleShape::Capsule {
+                length: 12e-6,
+                radius: 1e-6,
+            },
+            centre: [-20e-6, 0.0],
+            angle: std::f64::consts::FRAC_PI_2,
+        }),
+        &fig8a_sizing(),
+        false,
+    )
+    .unwrap();
+    let iface = m.interface.fluid_nodes.clone();
+    let mut x: Vec<[f64; 2]> = iface.iter().map(|&k| m.fluid.nodes[k]).collect();
+    let k = top_vertex(&x);
+    wrinkle(&mut x, k);
+    // The plain harmonic extension of this step folds an element (what used to stop the run).
+    {
+        use mesh_mover::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
+        let b = ExtensionBoundary::from_parts(
+            &m.fluid,
+            &iface,
+            &["wall_bottom", "wall_top"],
+            &["inlet", "outlet"],
+        )
+        .unwrap();
+        let mut ext = HarmonicExtension::new(&m.fluid, &b, ExtensionParams::default()).unwrap();
+        let d_iface: Vec<[f64; 2]> = iface
+            .iter()
+            .zip(&x)
+            .map(|(&n, p)| [p[0] - m.fluid.nodes[n][0], p[1] - m.fluid.nodes[n][1]])
+            .collect();
+        let mut d = vec![[0.0; 2]; m.fluid.nodes.len()];
+        ext.extend(&d_iface, &mut d).unwrap();
+        let moved: Vec<[f64; 2]> = m
+            .fluid
+            .nodes
+            .iter()
+            .zip(&d)
+            .map(|(p, u)| [p[0] + u[0], p[1] + u[1]])
+            .collect();
+        let q = fem_kernel::quality::mesh_quality_at(&m.fluid, &moved);
+        eprintln!(
+            "harmonic extension alone: {} inverted, min rel det J {:.3}",
+            q.n_inverted, q.min_relative_det_j
+        );
+        assert!(
+            q.n_inverted > 0,
+            "the wrinkle inverts the harmonically moved mesh"
+        );
+    }
+    let mut motion = MeshMotion::new(m.fluid, iface, MeshMotionParams::default(), None).unwrap();
+    let up = motion
+        .update(&x, 1e-4)
+        .expect("untangled instead of an error");
+    eprintln!(
+        "untangled moved mesh: min rel det J {:.3}, min angle {:.2}°",
+        up.quality.min_relative_det_j, up.quality.min_angle_deg
+    );
+    assert_eq!(up.quality.n_inverted, 0);
+    assert!(up.remeshed.is_none());
+    let q = fem_kernel::quality::mesh_quality_at(motion.reference_mesh(), &up.coords);
+    assert_eq!(q.n_inverted, 0);
+    for (&n, p) in motion.interface_nodes().iter().zip(&x) {
+        assert_eq!(up.coords[n], *p, "interface positions as given");
+    }
+}
