@@ -553,3 +553,81 @@ pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Unit square, 4 edges per side (h = 1/4); the P2 node of the second bottom edge
+    /// is pulled into the domain by `across` and along the chord by `along` (relative to
+    /// the edge length), as a solid's wrinkled surface edge would be.
+    fn square_with_bent_edge(along: f64, across: f64) -> PlanarDomain {
+        let n = 4;
+        let mut vertices = Vec::new();
+        let corners = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        for s in 0..4 {
+            let (a, b) = (corners[s], corners[(s + 1) % 4]);
+            for i in 0..n {
+                let t = i as f64 / n as f64;
+                vertices.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        let m = vertices.len();
+        let mut edge_nodes: Vec<[f64; 2]> = (0..m)
+            .map(|i| {
+                let (p, q) = (vertices[i], vertices[(i + 1) % m]);
+                [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]
+            })
+            .collect();
+        let l = 1.0 / n as f64;
+        edge_nodes[1] = [edge_nodes[1][0] + along * l, edge_nodes[1][1] + across * l];
+        PlanarDomain {
+            parts: vec!["boundary".into()],
+            loops: vec![DiscreteLoop {
+                vertices,
+                edge_nodes,
+                edge_parts: vec![0; m],
+            }],
+        }
+    }
+
+    #[test]
+    fn element_on_a_strongly_bent_edge_is_repaired_not_rejected() {
+        let d = square_with_bent_edge(0.2, 0.45);
+        let off = RefineOptions {
+            repair_min_relative_det_j: 0.0,
+            ..Default::default()
+        };
+        let r = mesh_planar_domain(&d, &UniformSize(0.25), &off);
+        assert!(
+            matches!(r, Err(MeshError::InvertedElement(_))),
+            "straight-sided element on the bent edge folds: {:?}",
+            r.map(|m| crate::quality::mesh_quality(&m.mesh))
+        );
+        let m = mesh_planar_domain(&d, &UniformSize(0.25), &RefineOptions::default()).unwrap();
+        let q = crate::quality::mesh_quality(&m.mesh);
+        assert_eq!(q.n_inverted, 0);
+        assert!(q.min_relative_det_j > 0.3, "{q:?}");
+        // Boundary nodes untouched (the bent edge node included).
+        for (i, &k) in m.loop_nodes[0].iter().enumerate() {
+            let want = if i % 2 == 0 {
+                d.loops[0].vertices[i / 2]
+            } else {
+                d.loops[0].edge_nodes[i / 2]
+            };
+            assert_eq!(m.mesh.nodes[k], want);
+        }
+    }
+
+    #[test]
+    fn straight_boundaries_are_left_alone() {
+        let d = square_with_bent_edge(0.0, 0.0);
+        let a = mesh_planar_domain(&d, &UniformSize(0.1), &RefineOptions::default()).unwrap();
+        let off = RefineOptions {
+            repair_min_relative_det_j: 0.0,
+            ..Default::default()
+        };
+        let b = mesh_planar_domain(&d, &UniformSize(0.1), &off).unwrap();
+        assert_eq!(a.mesh.nodes, b.mesh.nodes, "no poor element, nothing moved");
+    }
+}
