@@ -478,6 +478,9 @@ pub struct TurekHronSample {
     pub drag: f64,
     /// Lift on cylinder + flag (N/m).
     pub lift: f64,
+    /// The flag's part of (drag, lift) (N/m): the forces on the flag's interface nodes
+    /// (the two attachment points included); the cylinder's part is the rest.
+    pub flag_force: [f64; 2],
     /// Coupling iterations of the window.
     pub iterations: usize,
 }
@@ -709,11 +712,21 @@ impl TurekHronRun {
     /// Current point-A displacement, drag and lift.
     pub fn sample(&self) -> Result<TurekHronSample, String> {
         let d = lock(&self.solid).model.displacement()[self.mesh.point_a_solid];
-        let f = lock(&self.fluid)
-            .last_forces
-            .as_ref()
-            .map(|f| f.net_force())
-            .unwrap_or([0.0; 2]);
+        let (f, flag_force) = {
+            let fl = lock(&self.fluid);
+            match fl.last_forces.as_ref() {
+                Some(forces) => {
+                    let total = forces.total();
+                    let mut ff = [0.0; 2];
+                    for v in &total[..fl.n_flag] {
+                        ff[0] += v[0];
+                        ff[1] += v[1];
+                    }
+                    (forces.net_force(), ff)
+                }
+                None => ([0.0; 2], [0.0; 2]),
+            }
+        };
         if !(d.iter().chain(&f).all(|v| v.is_finite())) {
             return Err(format!(
                 "non-finite result at t = {}: u(A) = {d:?}, force = {f:?}",
@@ -725,6 +738,7 @@ impl TurekHronRun {
             displacement_a: d,
             drag: f[0],
             lift: f[1],
+            flag_force,
             iterations: 0,
         })
     }
@@ -865,6 +879,9 @@ pub struct UnsteadySummary {
     pub mean_iterations: f64,
     /// Wall time (s).
     pub seconds: f64,
+    /// Why the run stopped before `end_time` (a window that failed), if it did; the
+    /// statistics above are then those of the samples up to it.
+    pub failure: Option<String>,
 }
 
 /// Run an unsteady case to `options.end_time`, writing `series.csv` (t, u_x(A), u_y(A),
@@ -902,8 +919,15 @@ pub fn run_unsteady(
     let steps = (end / dt).round().max(1.0) as usize;
     let mut samples = Vec::with_capacity(steps);
     let report_every = ((0.05 / dt).round() as usize).max(1);
+    let mut failure = None;
     for k in 1..=steps {
-        let s = run.step(dt)?;
+        let s = match run.step(dt) {
+            Ok(s) => s,
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        };
         if let Some(f) = csv.as_mut() {
             writeln!(
                 f,
@@ -946,6 +970,7 @@ pub fn run_unsteady(
         samples,
         mean_iterations,
         seconds: t0.elapsed().as_secs_f64(),
+        failure,
     })
 }
 
@@ -1030,6 +1055,13 @@ pub fn benchmark_command(
                     reference::FSI1_LIFT,
                     rel(s.lift, reference::FSI1_LIFT)
                 );
+                println!(
+                    "flag's part: drag {:.4}, lift {:.4} N/m; cylinder's: drag {:.4}, lift {:.4} N/m",
+                    s.flag_force[0],
+                    s.flag_force[1],
+                    s.drag - s.flag_force[0],
+                    s.lift - s.flag_force[1]
+                );
                 if let Some(dir) = out {
                     let text = format!(
                         "ux_a_m,uy_a_m,drag_n_per_m,lift_n_per_m,iterations,fluid_nodes,seconds\n{:.8e},{:.8e},{:.8e},{:.8e},{},{},{:.3}\n",
@@ -1086,7 +1118,13 @@ pub fn benchmark_command(
                 "mean coupling iterations per window: {:.2}",
                 s.mean_iterations
             );
-            0
+            match s.failure {
+                Some(e) => {
+                    eprintln!("error: the run stopped early: {e}");
+                    crate::cli::EXIT_FAILED
+                }
+                None => 0,
+            }
         }
         Err(e) => {
             eprintln!("error: {e}");

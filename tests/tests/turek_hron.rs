@@ -3,25 +3,29 @@
 //! serial-implicit coupler with IQN-ILS) against the published values
 //! u(A) = (0.0227e-3, 0.8209e-3) m, drag 14.295 N/m, lift 0.7638 N/m.
 //!
-//! Mesh study (`fsi1_mesh_study`, release, 2-core machine; errors against the reference):
+//! Mesh study (`fsi1_mesh_study`, release, 2-core machine, one steady coupled window of 6
+//! serial-implicit IQN-ILS iterations each; errors against the reference):
 //!
-//! | resolution | fluid nodes | flag cells | u_x(A) | u_y(A) | drag | lift | s |
-//! |---|---|---|---|---|---|---|---|
-//! | 1.5 | 9 087 | 30 × 4 | −0.35 % | +0.13 % | −0.031 % | +0.56 % | 14 |
-//! | 2 | 14 836 | 40 × 6 | −0.40 % | +2.02 % | −0.013 % | +0.38 % | 13 |
-//! | 2.5 | 21 598 | 50 × 6 | −0.04 % | −1.80 % | −0.015 % | +0.13 % | 25 |
-//! | 3 | 29 480 | 60 × 8 | −0.04 % | −1.67 % | −0.015 % | +0.12 % | 50 |
-//! | 4 | 50 141 | 80 × 10 | +0.09 % | −2.61 % | −0.010 % | +0.05 % | 66 |
-//! | fluid 3, flag 120 × 8 | 34 088 | 120 × 8 | −0.14 % | −0.16 % | −0.012 % | +0.14 % | 135 |
+//! | resolution | fluid nodes | flag cells | u_x(A) | u_y(A) | drag | lift | flag's lift (N/m) | s |
+//! |---|---|---|---|---|---|---|---|---|
+//! | 1.5 | 9 087 | 30 × 4 | −0.35 % | +0.13 % | −0.031 % | +0.56 % | 0.4180 | 6 |
+//! | 2 | 14 836 | 40 × 6 | −0.40 % | +2.02 % | −0.013 % | +0.38 % | 0.4177 | 12 |
+//! | 2.5 | 21 598 | 50 × 6 | −0.04 % | −1.80 % | −0.015 % | +0.13 % | 0.4150 | 17 |
+//! | 3 | 29 480 | 60 × 8 | −0.04 % | −1.67 % | −0.015 % | +0.12 % | 0.4149 | 31 |
+//! | 4 | 50 141 | 80 × 10 | +0.09 % | −2.61 % | −0.010 % | +0.05 % | 0.4142 | 69 |
+//! | fluid as 3, flag 120 × 8 | 34 088 | 120 × 8 | −0.14 % | −0.16 % | −0.012 % | +0.14 % | 0.4156 | 51 |
 //!
-//! Drag, lift and u_x(A) converge to well within 1 %. u_y(A) does not settle below ±3 %
-//! on these meshes: it is set by the flag's share of the lift (≈ 0.17 N/m of 0.76 from the
-//! cantilever formula; a 1 % change of u_y(A) is a 0.0017 N/m change, 0.2 % of the total
-//! lift), which depends on the resolution of the flag's tip corners (flag 30 × 4 → 30 × 8 at
-//! the same fluid sizes moves u_y(A) by −3.2 %). The flag alone is mesh-converged to 0.6 %
-//! (`flag_traction_mesh_study`: u_y(A) under a uniform 0.5 Pa top traction is −8.453e-4 m
-//! at 30 × 4 and −8.506e-4 m at 120 × 8), so the scatter is the fluid's. The CI test
-//! therefore asserts u_y(A) within 3 % (the measured mesh scatter), the rest within 1 %.
+//! Drag, lift and u_x(A) converge to well within 1 %, and so does the flag's share of the
+//! lift (0.418 → 0.414 N/m). u_y(A) does not settle below ±3 % on these meshes although
+//! the flag's lift changes by < 1 %: it depends on how that load is distributed, above all
+//! near the tip, whose two re-entrant corners carry singular pressures (a tip couple from
+//! the x-forces of the two corners, ΔF_x·h/2, of 0.01 N/m alone moves u_y(A) by 0.7 %).
+//! Refining the faces along the flag raises u_y(A) (60 → 120 cells: −1.7 % → −0.2 %),
+//! refining across the tip lowers it (30 × 4 → 30 × 8 at resolution 1.5: −3.2 %). The flag
+//! alone is mesh-converged to 0.6 % (`flag_traction_mesh_study`: u_y(A) under a uniform
+//! 0.5 Pa top traction is −8.453e-4 m at 30 × 4 and −8.506e-4 m at 120 × 8), so the scatter
+//! is the fluid's load distribution. The CI test therefore asserts u_y(A) within 3 % (the
+//! measured mesh scatter), the rest within 1 % (drag 0.1 %).
 
 use cases::turek_hron::{reference, TurekHronCase, TurekHronOptions, TurekHronRun};
 use fem_kernel::meshgen::TurekHronSizing;
@@ -103,13 +107,13 @@ fn fsi1_mesh_study() {
         .unwrap();
         let s = r.sample;
         let line = format!(
-            "{name:24} fluid {:6} solid {:5}: ux {:.4e} ({:+.2}%) uy {:.4e} ({:+.2}%) drag {:.4} ({:+.3}%) lift {:.4} ({:+.2}%) it {} {:.1}s",
+            "{name:24} fluid {:6} solid {:5}: ux {:.4e} ({:+.2}%) uy {:.4e} ({:+.2}%) drag {:.4} ({:+.3}%) lift {:.4} ({:+.2}%) flag lift {:.4} it {} {:.1}s",
             r.fluid_nodes, r.solid_nodes,
             s.displacement_a[0], 100.0 * (s.displacement_a[0] / reference::FSI1_DISPLACEMENT_A[0] - 1.0),
             s.displacement_a[1], 100.0 * (s.displacement_a[1] / reference::FSI1_DISPLACEMENT_A[1] - 1.0),
             s.drag, 100.0 * (s.drag / reference::FSI1_DRAG - 1.0),
             s.lift, 100.0 * (s.lift / reference::FSI1_LIFT - 1.0),
-            s.iterations, r.seconds
+            s.flag_force[1], s.iterations, r.seconds
         );
         eprintln!("{line}");
         rows.push(line);
