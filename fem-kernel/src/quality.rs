@@ -169,10 +169,31 @@ pub fn element_relative_det_j(mesh: &TriMesh, coords: &[[f64; 2]]) -> Vec<f64> {
         .collect()
 }
 
+/// A guaranteed lower bound of `det J` of the P2 map over the whole reference triangle
+/// (m² for SI coordinates): `det J` is a quadratic polynomial in ξ, and the smallest of
+/// its six degree-2 Bernstein coefficients (corner values `f_i`, edge coefficients
+/// `2 f(m_ij) − (f_i + f_j)/2`) bounds it from below. Exact for straight elements; > 0
+/// proves the element valid everywhere, not only at sample points.
+pub fn min_det_j_bound(coords: &[[f64; 2]; 6]) -> f64 {
+    let f = |p: [f64; 2]| {
+        let j = p2_jacobian(coords, &p2_ref_grads(p));
+        j[0][0] * j[1][1] - j[0][1] * j[1][0]
+    };
+    let v = [f([0.0, 0.0]), f([1.0, 0.0]), f([0.0, 1.0])];
+    let m = [f([0.5, 0.0]), f([0.5, 0.5]), f([0.0, 0.5])];
+    let e = [
+        2.0 * m[0] - 0.5 * (v[0] + v[1]),
+        2.0 * m[1] - 0.5 * (v[1] + v[2]),
+        2.0 * m[2] - 0.5 * (v[2] + v[0]),
+    ];
+    v.iter().chain(&e).copied().fold(f64::INFINITY, f64::min)
+}
+
 /// Scale-free quality that sees both the shape and the curvature of a P2 element:
-/// `min det J / ((√3/2) · ℓ̄²)`, with `ℓ̄²` the mean squared corner-to-corner edge length.
-/// 1 for a straight equilateral element, smaller for skinny or strongly curved ones,
-/// ≤ 0 when inverted. `-∞` for a degenerate element (all corners coincide).
+/// `min det J / ((√3/2) · ℓ̄²)`, with `ℓ̄²` the mean squared corner-to-corner edge length
+/// and `min det J` the guaranteed lower bound [`min_det_j_bound`]. 1 for a straight
+/// equilateral element, smaller for skinny or strongly curved ones, ≤ 0 when inverted
+/// (or possibly inverted between sample points). `-∞` for a degenerate element.
 pub fn det_j_shape_quality(coords: &[[f64; 2]; 6]) -> f64 {
     let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
     let mean_l2 =
@@ -180,7 +201,7 @@ pub fn det_j_shape_quality(coords: &[[f64; 2]; 6]) -> f64 {
     if !(mean_l2 > 0.0) {
         return f64::NEG_INFINITY;
     }
-    min_det_j(coords) / (0.5 * 3f64.sqrt() * mean_l2)
+    min_det_j_bound(coords) / (0.5 * 3f64.sqrt() * mean_l2)
 }
 
 /// `a` better than `b` (both sorted ascending): larger at the first entry where they
@@ -223,8 +244,8 @@ pub struct CurvedRepairReport {
     pub moves: usize,
 }
 
-/// Repair the elements of `mesh` whose curved P2 map is poor (smallest relative
-/// `det J` below `target`, see [`min_relative_det_j`]) by moving the **free** nodes
+/// Repair the elements of `mesh` whose curved P2 map is poor (relative `det J` below
+/// `target`, measured with the guaranteed bound [`min_det_j_bound`]) by moving the **free** nodes
 /// around them: every node that is not on a boundary edge of `mesh.boundary`
 /// (interior vertices and interior edge nodes). Boundary nodes, hence the given
 /// curved boundary edges, are never moved.
@@ -251,7 +272,17 @@ pub fn repair_curved_elements(mesh: &mut TriMesh, target: f64) -> CurvedRepairRe
         worst_after: f64::INFINITY,
         ..Default::default()
     };
-    let rel = |m: &TriMesh, e: usize| min_relative_det_j(&m.element_coords(e));
+    // Relative det J from the guaranteed lower bound (conservative: also flags an
+    // element that is valid at the 15 sample points but dips below zero between them).
+    let rel = |m: &TriMesh, e: usize| {
+        let x = m.element_coords(e);
+        let a = signed_area(&[x[0], x[1], x[2]]).abs();
+        if a > 0.0 {
+            min_det_j(&x).min(min_det_j_bound(&x)) / (2.0 * a)
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
     let poor: Vec<usize> = (0..ne)
         .filter(|&e| {
             let r = rel(mesh, e);
@@ -442,6 +473,26 @@ mod tests {
         // A mild curve stays valid.
         x[3] = [0.5, 0.1];
         assert!(min_relative_det_j(&x) > 0.0);
+    }
+
+    #[test]
+    fn det_j_bound_is_exact_when_straight_and_below_every_sample() {
+        let c = [[0.0, 0.0], [1.0, 0.2], [0.3, 0.9]];
+        let x = straight(c);
+        assert!((min_det_j_bound(&x) - min_det_j(&x)).abs() < 1e-14);
+        let mut y = x;
+        y[3] = [0.6, 0.45]; // edge node pulled inside
+        y[4] = [0.5, 0.7];
+        let b = min_det_j_bound(&y);
+        assert!(b <= min_det_j(&y) + 1e-14);
+        // dense sampling never goes below the bound
+        for i in 0..=40 {
+            for j in 0..=(40 - i) {
+                let p = [i as f64 / 40.0, j as f64 / 40.0];
+                let jm = p2_jacobian(&y, &p2_ref_grads(p));
+                assert!(jm[0][0] * jm[1][1] - jm[0][1] * jm[1][0] >= b - 1e-14);
+            }
+        }
     }
 
     #[test]

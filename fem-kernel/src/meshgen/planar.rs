@@ -546,7 +546,21 @@ pub(crate) fn check_not_inverted(mesh: &TriMesh) -> Result<(), MeshError> {
         if !(a > 0.0) {
             return Err(bad(e, a));
         }
-        let d = crate::quality::min_relative_det_j(&mesh.element_coords(e));
+        let x = mesh.element_coords(e);
+        let mut d = crate::quality::min_relative_det_j(&x);
+        if d > 0.0 && !(crate::quality::min_det_j_bound(&x) > 0.0) {
+            // Valid at the 15 sample points but not provably valid: sample densely
+            // (det J is quadratic; the assembler evaluates it at quadrature points).
+            let mut m = f64::INFINITY;
+            for i in 0..=16 {
+                for j in 0..=(16 - i) {
+                    let g = crate::element::p2_ref_grads([i as f64 / 16.0, j as f64 / 16.0]);
+                    let jm = crate::element::p2_jacobian(&x, &g);
+                    m = m.min(jm[0][0] * jm[1][1] - jm[0][1] * jm[1][0]);
+                }
+            }
+            d = d.min(m / (2.0 * a));
+        }
         if !(d > 0.0) {
             return Err(bad(e, d));
         }

@@ -1,0 +1,136 @@
+//! Hard case of issue 8: θ0 = 60° at 30 kV/m (seed fig. 10b: G0 = 50 Pa, ζ_p = −50 mV,
+//! DEP on) through full alignment, with remeshing of the fluid mesh as the capsule turns
+//! by 60°. (It used to live in `hard_cases.rs`, where a remesh at 16.25 ms built an inverted
+//! curved fluid element; the kernel mesher now repairs elements on strongly curved interface
+//! edges, `fem_kernel::quality::repair_curved_elements`.)
+//!
+//! Checked after every converged window by `cases::study::WatchedStepper`, and at the end:
+//! * the run reaches its end time, every window converged (the runner never accepts an
+//!   unconverged window; failed attempts are retried at dt/2 and counted), fewer iterations
+//!   than the limit in every window;
+//! * no non-finite value (solid displacement, velocity, area);
+//! * no inverted element: smallest relative det J of the deformed solid mesh and of the
+//!   moved fluid mesh > 0 at every window end;
+//! * particle area conserved to 1e-3 (incompressible particle; measured drifts ~1e-11);
+//! * alignment: the long axis ends within 3° of the field (θ → 0 mod 180°). The DEP torque
+//!   on an insulating capsule vanishes only at θ = 0 (stable) and 90° (unstable), so the
+//!   angle relaxes monotonically toward 0; the bound leaves room for the coarse mesh's
+//!   offset (the capsule is bent, so θ of the long axis fluctuates by ~0.5° with the shape)
+//!   while excluding a stalled rotation (θ(0) = 60°, θ stays > 10° at 20 kV/m by 10 ms);
+//! * the fluid mesh was regenerated at least once (the rotation by 60° needs it), and
+//!   the remeshes are printed.
+//!
+//! Coarse mesh (particle spacing 0.4 µm, far 8 µm) and dt = 2.5e-4 s keep it within the CI
+//! budget; the fine-step version is `#[ignore]`d.
+
+use cases::library::by_name;
+use cases::scene::Scene;
+use cases::study::{quick, run_watched, with_resolution, StudyRun};
+use std::path::PathBuf;
+
+fn scene(name: &str) -> Scene {
+    by_name(name)
+        .unwrap_or_else(|| panic!("shipped scene {name} exists"))
+        .parse()
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn dir(name: &str) -> PathBuf {
+    std::env::temp_dir()
+        .join(format!("ekfsi-alignment-{}", std::process::id()))
+        .join(name)
+}
+
+/// |θ| folded to the distance from the field axis (degrees, in [0, 90]).
+fn from_axis(theta_deg: f64) -> f64 {
+    let t = theta_deg.rem_euclid(180.0);
+    t.min(180.0 - t)
+}
+
+fn run_and_check(label: &str, s: &Scene, max_failed_attempts: usize) -> StudyRun {
+    let t0 = std::time::Instant::now();
+    let r = run_watched(s, &dir(label), &[]).unwrap_or_else(|e| panic!("{label}: run failed: {e}"));
+    let w = &r.watch;
+    let theta = r.col("theta_deg");
+    let t = r.col("t");
+    eprintln!(
+        "{label}: {} windows ({} failed attempts), wall {:.1} s, iterations mean {:.1} max {}, \
+         remeshes {}, area drift {:.2e}, min det J solid {:.3} fluid {:.3}, t_end {:.4e}, theta {:.3}",
+        w.windows,
+        w.failed_attempts,
+        t0.elapsed().as_secs_f64(),
+        r.summary.mean_iterations,
+        w.iterations.iter().max().copied().unwrap_or(0),
+        w.remeshes,
+        w.max_relative_area_change,
+        w.min_solid_relative_det_j,
+        w.min_fluid_relative_det_j,
+        r.summary.t_end,
+        r.last("theta_deg"),
+    );
+    for (ti, th) in t.iter().zip(&theta) {
+        eprintln!("  t = {:6.2} ms  theta = {th:8.3}°", ti * 1e3);
+    }
+    assert!(
+        (r.summary.t_end - s.time.end).abs() <= 1e-9 * s.time.end,
+        "{label}: reached t = {:e}, not the end {:e}",
+        r.summary.t_end,
+        s.time.end
+    );
+    assert!(
+        w.failed_attempts <= max_failed_attempts,
+        "{label}: {} failed attempts (bound {max_failed_attempts})",
+        w.failed_attempts
+    );
+    assert!(
+        w.non_finite.is_none(),
+        "{label}: non-finite {:?}",
+        w.non_finite
+    );
+    assert!(
+        w.min_solid_relative_det_j > 0.0,
+        "{label}: inverted solid element, min relative det J {}",
+        w.min_solid_relative_det_j
+    );
+    assert!(
+        w.min_fluid_relative_det_j > 0.0,
+        "{label}: inverted fluid element, min relative det J {}",
+        w.min_fluid_relative_det_j
+    );
+    assert!(
+        w.max_relative_area_change < 1e-3,
+        "{label}: area drift {:e} ≥ 1e-3",
+        w.max_relative_area_change
+    );
+    let max_it = w.iterations.iter().max().copied().unwrap_or(0);
+    assert!(
+        max_it < s.coupling.max_iterations,
+        "{label}: a window used {max_it} iterations (limit {})",
+        s.coupling.max_iterations
+    );
+    assert!(
+        from_axis(r.last("theta_deg")) < 3.0,
+        "{label}: not aligned, theta = {}°",
+        r.last("theta_deg")
+    );
+    assert!(
+        w.remeshes >= 1,
+        "{label}: the 60° rotation needs at least one remesh"
+    );
+    r
+}
+
+#[test]
+fn theta60_e30_through_alignment() {
+    let base = scene("fig10b_e30");
+    let s = with_resolution(&quick(&base, 20e-3, 1e-3), 0.4e-6, 8e-6, 2.5e-4);
+    run_and_check("theta60_e30", &s, 40);
+}
+
+#[test]
+#[ignore = "long: 30 ms at dt = 1.25e-4 s (the configuration that failed at 16.25 ms)"]
+fn theta60_e30_through_alignment_fine_step() {
+    let base = scene("fig10b_e30");
+    let s = with_resolution(&quick(&base, 30e-3, 1e-3), 0.4e-6, 8e-6, 1.25e-4);
+    run_and_check("theta60_e30_fine_step", &s, 100);
+}
