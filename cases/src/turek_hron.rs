@@ -36,6 +36,9 @@
 //! [`HarmonicExtension`] (every outer boundary node fixed, no window, no remeshing), as the
 //! benchmark asks, and the fluid's interface has the extra cylinder nodes.
 
+// `!(x > y)` is deliberate (NaN must fail); Newmark updates index several arrays at once.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use crate::output;
 use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
 use coupler::{

@@ -171,7 +171,7 @@ impl TurekHronSizing {
     fn validate(&self) -> Result<(), MeshError> {
         if self.flag_cells == 0
             || self.flag_layers < 2
-            || self.flag_layers % 2 != 0
+            || !self.flag_layers.is_multiple_of(2)
             || !(self.h_cylinder.is_finite() && self.h_cylinder > 0.0)
             || !(self.h_far.is_finite() && self.h_far >= self.h_cylinder)
             || !(self.growth.is_finite() && self.growth > 0.0)
