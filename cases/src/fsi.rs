@@ -441,6 +441,22 @@ pub fn flow_bc(scene: &Scene) -> FlowBoundaryConditions {
     bc
 }
 
+/// The solid's Newton tolerance (relative to its load, see
+/// [`solid_solver::NewtonSettings::rel_tol`]) tied to the coupling tolerance:
+/// `10⁻³ × coupling.relative_tolerance`, within [1e-10, 1e-6].
+///
+/// The coupling residual is a displacement measured against the window increment; the solid's
+/// displacement error after Newton is about its residual through the step operator, and the
+/// response of that operator to the whole load is at most of the order of the window increment.
+/// So a solid solved to 10⁻³ of the coupling tolerance changes the converged interface by
+/// ≲ 10⁻³ of what the coupling accepts, while the outer convergence check stays on the true
+/// (evaluated) residual. Measured on fig. 7b (dt = 2e-4 s, coupling 1e-4 → solid 1e-7 instead of
+/// the solver's default 1e-10): chord steps per solid solve 5.5 → 3.7, same centroid and mean
+/// velocity to 5 digits, same iterations per window.
+pub fn solid_newton_tolerance(scene: &Scene) -> f64 {
+    (1e-3 * scene.coupling.relative_tolerance).clamp(1e-10, 1e-6)
+}
+
 fn solid_config(scene: &Scene) -> SolidConfig {
     let s = &scene.solid;
     let g = s.shear_modulus.unwrap_or(0.0);
@@ -463,6 +479,7 @@ fn solid_config(scene: &Scene) -> SolidConfig {
         SolidModel::Rigid => MaterialModel::Rigid,
     };
     let mut c = SolidConfig::free_particle(material, s.density);
+    c.newton.rel_tol = solid_newton_tolerance(scene);
     c.time_integration = match s.integrator {
         SolidIntegrator::Newmark => TimeIntegration::NewmarkAverageAcceleration,
         SolidIntegrator::GeneralizedAlpha => TimeIntegration::GeneralizedAlpha {

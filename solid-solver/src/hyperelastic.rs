@@ -32,7 +32,14 @@
 //! of the same window, restored to the same accepted state with slightly different
 //! interface forces — first takes chord steps `K_old δ = −r`, each kept only if it
 //! cuts `|r|` at least 4-fold; otherwise a fresh tangent is factorised at that
-//! point. Measured on the fig. 7b capsule (6396 dofs, 2-core machine): a fresh
+//! point. A chord step that cuts |r| by less than 10× while more than 3 further steps at
+//! that rate would be needed also ends the chord sequence: factors of an old tangent
+//! (windows ago, before the particle deformed) contract at ~0.17 per step, and one fresh
+//! factorisation is cheaper than 8–13 such steps (fig. 7b, 20 windows: 7.8 → 5.5 chord
+//! steps and 16 → 20 factorisations per 91 solves). With the interface damping of a
+//! Robin–Neumann coupling (`solve_step_robin`) the held factors remember which damping
+//! their tangent contained and are only reused with that one.
+//! Measured on the fig. 7b capsule (6396 dofs, 2-core machine): a fresh
 //! solve is one factorisation (≈ 14 ms) plus ~5 chord steps; in later windows most
 //! coupling iterations need no factorisation at all. When the sign-regularised
 //! LDLᵀ fails or its refined solve stays inaccurate (indefinite tangent: backward
@@ -980,6 +987,7 @@ impl HyperelasticSolid {
                     let rtn = self.norm_free(&rt);
                     if mj > 0.0 && rtn.is_finite() && rtn <= 0.25 * rn {
                         let du = delta.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        let rate = rtn / rn;
                         u = ut;
                         p = pt;
                         r = rt;
@@ -995,6 +1003,15 @@ impl HyperelasticSolid {
                         );
                         converged = rn <= tol
                             || du <= 1e-14 * (1.0 + u.iter().map(|v| v * v).sum::<f64>().sqrt());
+                        // Held factors of a tangent far from here (e.g. from many windows ago,
+                        // before the particle deformed) contract slowly: measured ~0.17 per
+                        // step on the fig. 7b capsule, 8–13 steps per solve. When more than 3
+                        // further steps at this rate would be needed, one fresh factorisation
+                        // (≈ 5 chord steps of work) is cheaper, and its factors serve the next
+                        // coupling iterations and windows.
+                        if !converged && rate > 0.1 && (tol / rn).ln() / rate.ln() > 3.0 {
+                            chord_allowed = false;
+                        }
                         continue;
                     }
                 }
