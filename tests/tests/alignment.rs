@@ -1,8 +1,11 @@
 //! Hard case of issue 8: θ0 = 60° at 30 kV/m (seed fig. 10b: G0 = 50 Pa, ζ_p = −50 mV,
 //! DEP on) through full alignment, with remeshing of the fluid mesh as the capsule turns
-//! by 60°. (It used to live in `hard_cases.rs`, where a remesh at 16.25 ms built an inverted
-//! curved fluid element; the kernel mesher now repairs elements on strongly curved interface
-//! edges, `fem_kernel::quality::repair_curved_elements`.)
+//! by 60°. (It used to live in `hard_cases.rs` as an `#[ignore]`d known failure: a remesh at
+//! 16.25 ms built an inverted curved fluid element. On the current tree it runs through,
+//! with or without the kernel's repair of elements on strongly curved interface edges —
+//! measured both ways, the same 3 remeshes, fluid min relative det J 0.27 — so the remeshes
+//! of this case are benign now; the bent-tip remesh failure is covered in
+//! `mesh-mover/tests/bent_tip_remesh.rs`.)
 //!
 //! Checked after every converged window by `cases::study::WatchedStepper`, and at the end:
 //! * the run reaches its end time, every window converged (the runner never accepts an
@@ -20,8 +23,11 @@
 //! * the fluid mesh was regenerated at least once (the rotation by 60° needs it), and
 //!   the remeshes are printed.
 //!
-//! Coarse mesh (particle spacing 0.4 µm, far 8 µm) and dt = 2.5e-4 s keep it within the CI
-//! budget; the fine-step version is `#[ignore]`d.
+//! Coarse mesh (particle spacing 0.4 µm, far 8 µm). Measured on the 2-core machine:
+//! dt = 2.5e-4 s to 20 ms: 80 windows, 3.5 iterations/window, 3 remeshes, θ(20 ms) = 0.26°,
+//! area drift 5e-13, ≈ 6 s; the configuration that used to fail (dt = 1.25e-4 s to 30 ms):
+//! 240 windows, 2.7 iterations/window, 3 remeshes, θ(30 ms) = 0.005°, area drift 5e-10,
+//! ≈ 10 s. Both run in CI.
 
 use cases::library::by_name;
 use cases::scene::Scene;
@@ -127,8 +133,8 @@ fn theta60_e30_through_alignment() {
     run_and_check("theta60_e30", &s, 40);
 }
 
+/// The configuration of the old `hard_cases.rs` test, which failed at 16.25 ms.
 #[test]
-#[ignore = "long: 30 ms at dt = 1.25e-4 s (the configuration that failed at 16.25 ms)"]
 fn theta60_e30_through_alignment_fine_step() {
     let base = scene("fig10b_e30");
     let s = with_resolution(&quick(&base, 30e-3, 1e-3), 0.4e-6, 8e-6, 1.25e-4);
