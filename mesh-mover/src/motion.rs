@@ -10,6 +10,8 @@
 //!        d   = HarmonicExtension(dΓ)                 one back-substitution per component
 //!        x   = X̂ + d + (s − ŝ) eₓ,   xΓ exactly as given
 //!        quality(x) < threshold or inverted  ->  remesh at x, transfer, new reference
+//!            (remesh failed / disabled and x inverted  ->  untangle x in place: move
+//!             interior nodes, fem_kernel::quality::repair_curved_elements; else error)
 //!        w   = BDF(x, xⁿ, xⁿ⁻¹)                      mesh velocity
 //!   accept_step()                                    push x into the history
 //! ```
@@ -48,8 +50,9 @@ pub trait FluidRemesher: Send {
 /// angle or relative `det J` falls below its threshold. A threshold above 3/4 of
 /// the fresh reference mesh's own value is lowered to that 3/4, so that a new mesh
 /// whose quality is limited by the interface itself is not regenerated every step.
-/// A failed remesh is an error only when the moved mesh is inverted; otherwise it is
-/// logged and the moved mesh is used.
+/// A failed remesh is an error only when the moved mesh is inverted and cannot be
+/// untangled in place (interior nodes moved to repair the folded elements, same
+/// topology); otherwise it is logged and the moved (or untangled) mesh is used.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QualityPolicy {
     /// Remesh when the smallest corner angle of the moved mesh falls below this (degrees).
