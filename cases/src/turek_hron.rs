@@ -814,7 +814,8 @@ pub struct Oscillation {
 /// Mean ± amplitude and frequency (the paper's definitions: mean = ½(max + min),
 /// amplitude = ½(max − min) of a period, frequency = 1/period) averaged over the last
 /// `max_periods` full periods of `(t, y)`. Periods are delimited by upward crossings of the
-/// mid-level of the last quarter of the series (linear interpolation in time). `None` if
+/// mid-level of the last quarter of the series (linear interpolation in time), each after
+/// the signal was below the lower quarter level (hysteresis against higher harmonics). `None` if
 /// fewer than one full period is found.
 pub fn oscillation(series: &[(f64, f64)], max_periods: usize) -> Option<Oscillation> {
     let n = series.len();
@@ -831,12 +832,20 @@ pub fn oscillation(series: &[(f64, f64)], max_periods: usize) -> Option<Oscillat
         return None;
     }
     let mid = 0.5 * (lo + hi);
+    // hysteresis: an upward crossing counts only after the signal was below the lower quarter
+    // level (a lift with higher harmonics crosses the mid-level several times per period)
+    let arm_level = mid - 0.25 * (hi - lo);
+    let mut armed = false;
     let mut crossings = Vec::new();
     for i in 1..n {
         let (a, b) = (series[i - 1], series[i]);
-        if a.1 < mid && b.1 >= mid {
+        if a.1 < arm_level {
+            armed = true;
+        }
+        if armed && a.1 < mid && b.1 >= mid {
             let s = (mid - a.1) / (b.1 - a.1);
             crossings.push((i, a.0 + s * (b.0 - a.0)));
+            armed = false;
         }
     }
     if crossings.len() < 2 {
@@ -1157,6 +1166,20 @@ mod tests {
         assert!((o.mean - 1.5e-3).abs() < 1e-5, "{o:?}");
         assert!((o.amplitude - 34e-3).abs() < 1e-4, "{o:?}");
         assert!(oscillation(&s[..5], 3).is_none());
+        // a lift-like signal with a strong second harmonic crosses its mid-level twice
+        // per period; the hysteresis still finds the fundamental
+        let w = 2.0 * std::f64::consts::PI * f;
+        let l: Vec<(f64, f64)> = (0..4000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                (
+                    t,
+                    2.0 + 150.0 * (w * t).sin() + 150.0 * (2.0 * w * t + 0.5).sin(),
+                )
+            })
+            .collect();
+        let o = oscillation(&l, 3).unwrap();
+        assert!((o.frequency - f).abs() < 2e-3 * f, "{o:?}");
         assert_eq!(ramp_factor(0.0, 2.0), 0.0);
         assert!((ramp_factor(1.0, 2.0) - 0.5).abs() < 1e-15);
         assert_eq!(ramp_factor(3.0, 2.0), 1.0);
