@@ -166,3 +166,53 @@ fn flag_traction_mesh_study() {
         eprintln!("flag {nx:3} x {ny:2}: u(A) = ({:.6e}, {:.6e})", u[0], u[1]);
     }
 }
+
+/// FSI3 (Re = 200, periodic) on the coarse mesh (resolution 1: 4 855 fluid nodes, flag
+/// 20 × 2), dt = 5 ms, inflow ramp of 2 s. Measured (`ekfsi benchmark fsi3 --resolution 1`,
+/// last full periods before t = 6.9 s; the oscillation is periodic from t ≈ 4.8 s; about
+/// 35 min on the shared 2-core machine, 6.9 coupling iterations per window in the periodic
+/// state, 4.8 over the run):
+///
+/// | quantity | computed | reference (Turek & Hron 2006) |
+/// |---|---|---|
+/// | u_y(A) (mm) | 1.52 ± 33.09 at 5.357 Hz | 1.48 ± 34.38 at 5.3 Hz |
+/// | u_x(A) (mm) | −2.64 ± 2.44 at 10.71 Hz | −2.69 ± 2.53 at 10.9 Hz |
+/// | drag (N/m) | 442.2 ± 23.3 at 10.71 Hz | 457.3 ± 22.66 at 10.9 Hz |
+/// | lift (N/m) | 21.6 ± 164.4 at 5.36 Hz | 2.22 ± 149.78 at 5.3 Hz |
+///
+/// The tolerances below are those of this coarse mesh (amplitude −3.8 %, frequency +1.1 %,
+/// mean drag −3.3 %), not the benchmark's precision.
+#[test]
+#[ignore = "FSI3 to t = 6.5 s: about 30 minutes"]
+fn fsi3_periodic_oscillation_coarse() {
+    let options = TurekHronOptions {
+        resolution: 1.0,
+        end_time: 6.5,
+        ..TurekHronOptions::new(TurekHronCase::Fsi3)
+    };
+    let s = cases::turek_hron::run_unsteady(options, None, false).unwrap();
+    assert!(s.failure.is_none(), "{:?}", s.failure);
+    let (m, a, f) = reference::FSI3_UY_A;
+    let uy = s.uy_a.expect("u_y(A) oscillates");
+    eprintln!(
+        "FSI3 u_y(A): {uy:?}, drag {:?}, lift {:?}, {:.2} it/window",
+        s.drag, s.lift, s.mean_iterations
+    );
+    assert!(
+        (uy.frequency - f).abs() < 0.03 * f,
+        "frequency {}",
+        uy.frequency
+    );
+    assert!(
+        (uy.amplitude - a).abs() < 0.06 * a,
+        "amplitude {}",
+        uy.amplitude
+    );
+    // the mean is 4 % of the amplitude: compare it on the amplitude's scale
+    assert!((uy.mean - m).abs() < 0.02 * a, "mean {}", uy.mean);
+    let drag = s.drag.expect("drag oscillates");
+    assert!(
+        (drag.mean - reference::FSI3_DRAG.0).abs() < 0.05 * reference::FSI3_DRAG.0,
+        "drag {drag:?}"
+    );
+}
