@@ -443,18 +443,21 @@ pub fn flow_bc(scene: &Scene) -> FlowBoundaryConditions {
 
 /// The solid's Newton tolerance (relative to its load, see
 /// [`solid_solver::NewtonSettings::rel_tol`]) tied to the coupling tolerance:
-/// `10⁻³ × coupling.relative_tolerance`, within [1e-10, 1e-6].
+/// `10⁻⁴ × coupling.relative_tolerance`, within [1e-10, 1e-6].
 ///
 /// The coupling residual is a displacement measured against the window increment; the solid's
 /// displacement error after Newton is about its residual through the step operator, and the
 /// response of that operator to the whole load is at most of the order of the window increment.
-/// So a solid solved to 10⁻³ of the coupling tolerance changes the converged interface by
-/// ≲ 10⁻³ of what the coupling accepts, while the outer convergence check stays on the true
-/// (evaluated) residual. Measured on fig. 7b (dt = 2e-4 s, coupling 1e-4 → solid 1e-7 instead of
-/// the solver's default 1e-10): chord steps per solid solve 5.5 → 3.7, same centroid and mean
-/// velocity to 5 digits, same iterations per window.
+/// So a solid solved to 10⁻⁴ of the coupling tolerance changes the converged interface by
+/// ≲ 10⁻⁴ of what the coupling accepts, while the outer convergence check stays on the true
+/// (evaluated) residual. Measured on fig. 7b (dt = 2e-4 s, 20 windows, 91 solid solves;
+/// coupling 1e-4 → solid 1e-8 instead of the solver's default 1e-10): chord steps per solve
+/// 5.5 → 4.2 (7.8 before the slow-chord refactorisation rule), same iterations per window,
+/// same centroid and mean velocity to 5 digits. 10⁻³ (solid 1e-7, 3.7 chord steps) also worked
+/// there, but the G0 = 12.5 Pa / 30 kV/m hard case, which is sensitive to any perturbation
+/// near t = 1.7 ms, then accepted a state with an inverted solid element.
 pub fn solid_newton_tolerance(scene: &Scene) -> f64 {
-    (1e-3 * scene.coupling.relative_tolerance).clamp(1e-10, 1e-6)
+    (1e-4 * scene.coupling.relative_tolerance).clamp(1e-10, 1e-6)
 }
 
 fn solid_config(scene: &Scene) -> SolidConfig {

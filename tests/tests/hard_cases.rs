@@ -107,7 +107,12 @@ fn assert_healthy(label: &str, s: &Scene, r: &StudyRun, max_failed_attempts: usi
 // With the Dirichlet–Neumann interface condition this failed in the first window at every
 // step down to dt/16 (the DN iterates crushed the capsule and the solid's Newton failed); the
 // Robin–Neumann condition (the scene default, α₀ = μ/a) keeps the plain iteration contractive
-// on the rigid and long-wave modes, and it passes.
+// on the rigid and long-wave modes, and it passes: measured 48 windows, no retry, 11.1
+// coupling iterations per window (max 21), 5 remeshes, area drift 2e-11, min relative det J
+// solid 0.09, fluid 0.27. Caveat: near t = 1.7 ms the capsule is curled into a tight C on this
+// coarse mesh (remeshed fluid elements down to ~10°, solid det J down to ~0.1) and the run is
+// sensitive to small perturbations (IQN unlearned step 0.39 instead of 0.5, or a solid Newton
+// tolerance of 1e-7 or 1e-10 instead of 1e-8, failed or inverted a solid element there).
 #[test]
 fn softest_particle_strongest_field() {
     let mut s = coarse(&scene("fig7a_g12.5"), 3e-3, 6.25e-5);
