@@ -677,9 +677,11 @@ impl Scene {
     /// rigid and long-wave modes of a soft free particle), so it contracts for every
     /// `α₀ > R/2` and vanishes at `α₀ = R`. The low modes of a particle of thickness 2a have
     /// R ≈ μ × (wavenumber) with wavelengths of the particle's size: μ/a is their scale and sits
-    /// at the top of their range (measured on the seed capsule, `examples/coupling_probe.rs
-    /// resistance`: translation along x ≈ 0.3 μ/a, across ≈ 0.4 μ/a, rotation ≈ 0.6 μ/a per
-    /// area), and erring high is safe (gain → 1 from below) while erring low below R/2 is
+    /// at the top of their range (measured on the seed capsule at θ0 = 90°,
+    /// `cargo run --release -p cases --example coupling_probe -- resistance`: translation
+    /// across the long axis 0.26 μ/a, along it 0.30 μ/a, rotation 0.66 μ/a, the first bending
+    /// mode 1.12 μ/a per area; the plain RN gains on these modes are then 0.74, 0.70, 0.34 and
+    /// −0.12), and erring high is safe (gain → 1 from below) while erring low below R/2 is
     /// not (gain < −1).
     pub fn robin_coefficient(&self) -> f64 {
         match self.coupling.robin_coefficient {
