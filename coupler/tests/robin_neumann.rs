@@ -218,7 +218,8 @@ fn rn_works_with_every_acceleration_and_scheme_threaded() {
     let m = model();
     let windows = 8;
     let reference = monolithic(&m, windows);
-    let accs: Vec<(&str, Box<dyn Fn() -> Box<dyn Acceleration>>)> = vec![
+    type MakeAcceleration = Box<dyn Fn() -> Box<dyn Acceleration>>;
+    let accs: Vec<(&str, MakeAcceleration)> = vec![
         (
             "constant",
             Box::new(|| Box::new(ConstantRelaxation::new(0.5))),

@@ -514,15 +514,16 @@ impl SolidParticipant for RigidBody {
 fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
     for k in 0..3 {
         let p = (k..3).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-        if !(a[p][k].abs() > 0.0) {
+        if a[p][k] == 0.0 || !a[p][k].is_finite() {
             return None;
         }
         a.swap(k, p);
         b.swap(k, p);
+        let pivot_row = a[k];
         for i in k + 1..3 {
-            let f = a[i][k] / a[k][k];
-            for j in k..3 {
-                a[i][j] -= f * a[k][j];
+            let f = a[i][k] / pivot_row[k];
+            for (aij, akj) in a[i].iter_mut().zip(&pivot_row).skip(k) {
+                *aij -= f * akj;
             }
             b[i] -= f * b[k];
         }
