@@ -37,6 +37,9 @@ fn fig8a_sizing() -> MeshSizing {
     }
 }
 
+/// A parametrised boundary piece, s ∈ [0, 1] → point (m).
+type Piece = Box<dyn Fn(f64) -> [f64; 2]>;
+
 /// A capsule of half-width `a` whose centre line (length `l` between the cap centres)
 /// is bent into a circular arc of radius `rb` about `(x0 + rb, 0)`: a "C" opening
 /// toward +x, tips leading, as in seed fig. 8. P2 loop (vertex, edge node, …),
@@ -68,7 +71,7 @@ fn bent_capsule(x0: f64, l: f64, a: f64, rb: f64, h: f64) -> Vec<[f64; 2]> {
         let th = r0 + PI - PI * s; // from the inner side over the tip to the outer side
         [c[0] + a * th.cos(), c[1] + a * th.sin()]
     };
-    let pieces: [(Box<dyn Fn(f64) -> [f64; 2]>, f64); 4] = [
+    let pieces: [(Piece, f64); 4] = [
         (Box::new(outer), 2.0 * phi0 * (rb + a)),
         (Box::new(top_cap), PI * a),
         (Box::new(inner), 2.0 * phi0 * (rb - a)),
