@@ -95,19 +95,6 @@ fn centroid_velocity(r: &StudyRun, t0: f64, t1: f64) -> f64 {
     (r.at("xc", t1) - r.at("xc", t0)) / (r.at("t", t1) - r.at("t", t0))
 }
 
-/// Mean of column `name` over rows with t ≥ t_from.
-fn mean_after(r: &StudyRun, name: &str, t_from: f64) -> f64 {
-    let t = r.col("t");
-    let v = r.col(name);
-    let sel: Vec<f64> = t
-        .iter()
-        .zip(&v)
-        .filter(|p| *p.0 >= t_from - 1e-12)
-        .map(|p| *p.1)
-        .collect();
-    sel.iter().sum::<f64>() / sel.len().max(1) as f64
-}
-
 // Seed figs. 5, 6, 7, 8, 11 (θ0 = 90°, mirror-symmetric mesh, ζ_p = −50 mV, d = 50 µm).
 // Members: fig. 7b (G0 = 25 Pa, E = 10 kV/m, DEP), fig. 7a (G0 = 12.5 Pa), fig. 8a / 5 (E =
 // 20 kV/m, DEP), fig. 5 without DEP (E = 20 kV/m), fig. 6 E = 10 kV/m without DEP, fig. 11
