@@ -484,6 +484,76 @@ impl HyperelasticSolid {
         Ok(())
     }
 
+    /// The element with the smallest exact `det J` of its deformed P2 map, relative to its
+    /// reference `det J` scale: `(element, min det J / (2 · |reference corner area|))` for the
+    /// displacement `u` (nondimensional). 1 for an undeformed straight element, ≤ 0 folded.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as folded
+    fn worst_deformed_element(&self, u: &[f64]) -> (usize, f64, usize) {
+        let inv_l = 1.0 / self.length_scale;
+        let mut worst = (0, f64::INFINITY);
+        let mut n_folded = 0;
+        for (e, c) in self.mesh.elements.iter().enumerate() {
+            let x: [[f64; 2]; 6] = std::array::from_fn(|a| {
+                let k = c[a];
+                [
+                    self.mesh.nodes[k][0] * inv_l + u[2 * k],
+                    self.mesh.nodes[k][1] * inv_l + u[2 * k + 1],
+                ]
+            });
+            let x0: [[f64; 2]; 3] = std::array::from_fn(|a| {
+                let k = c[a];
+                [self.mesh.nodes[k][0] * inv_l, self.mesh.nodes[k][1] * inv_l]
+            });
+            let scale = 2.0 * fem_kernel::quality::signed_area(&x0).abs();
+            // The Bernstein bound proves most elements valid cheaply; the exact minimum
+            // decides for the rest (the bound is conservative on curved elements).
+            let bound = fem_kernel::quality::min_det_j_bound(&x);
+            let m = if bound > 0.0 && worst.1 <= bound / scale {
+                bound
+            } else {
+                p2_min_det_j_exact(&x)
+            };
+            if !(m > 0.0) {
+                n_folded += 1;
+            }
+            let rel = m / scale;
+            if !(rel >= worst.1) {
+                worst = (e, rel);
+            }
+        }
+        (worst.0, worst.1, n_folded)
+    }
+
+    /// `Err(SolidError::Inverted)` naming the worst element when any element of the
+    /// deformed configuration `u` (nondimensional) has `det J ≤ 0` somewhere.
+    fn check_deformed_elements(&self, u: &[f64]) -> Result<(), SolidError> {
+        let (e, rel, n_folded) = self.worst_deformed_element(u);
+        if n_folded == 0 {
+            return Ok(());
+        }
+        let c = self.mesh.elements[e];
+        let x = self.mesh.nodes[c[0]];
+        Err(SolidError::Inverted(format!(
+            "the converged state of the step from t = {:.6e} s folds {n_folded} element(s); worst: element {e} \
+             (corner node {} at reference ({:.4e}, {:.4e}) m), min det J of its deformed P2 map = \
+             {rel:.3} of its reference scale (≤ 0: inverted between quadrature points); reduce \
+             the time step, or refine / smooth the particle mesh",
+            self.accepted.time,
+            c[0],
+            x[0],
+            x[1]
+        )))
+    }
+
+    /// Smallest relative `det J` of the deformed P2 elements in the current (trial)
+    /// state: `(element, min det J / (2 · |reference corner area|))`, exact minimum
+    /// over each element (1 for an undeformed straight element, ≤ 0 folded). For
+    /// monitoring how close the particle mesh is to folding.
+    pub fn min_relative_det_j(&self) -> (usize, f64) {
+        let (e, rel, _) = self.worst_deformed_element(&self.trial.u);
+        (e, rel)
+    }
+
     /// One assembly pass: internal + inertial residual (without external load) and,
     /// if `want_matrix`, the tangent into `self.matrix`. Returns the residual and
     /// the minimum `det F` over quadrature points.
@@ -1098,6 +1168,10 @@ impl HyperelasticSolid {
         }
         self.stats.iterations = it;
         self.stats.chord_steps = chord_steps;
+        // Newton keeps det F > 0 at the quadrature points only; a P2 element can still
+        // fold between them (an edge node sliding past a vertex: det F < 0 near a
+        // corner). Never hand such a state to the coupler as converged.
+        self.check_deformed_elements(&u)?;
         // Kinematics.
         let (v, a) = if dynamic {
             let a1 = accel(&u);
@@ -1461,6 +1535,55 @@ impl SolidParticipant for HyperelasticSolid {
             .into();
         [vx / a, vy / a]
     }
+}
+
+/// Exact minimum over the reference triangle of `det J` of the P2 map with node
+/// coordinates `coords` (kernel order: corners, then edge nodes 01, 12, 20). `det J` is a
+/// quadratic `c₀ + c₁ξ + c₂η + c₃ξ² + c₄ξη + c₅η²`; its minimum lies at a corner, at an
+/// edge's parabola vertex, or at an interior critical point.
+pub fn p2_min_det_j_exact(coords: &[[f64; 2]; 6]) -> f64 {
+    use fem_kernel::element::{p2_jacobian, p2_ref_grads};
+    let f = |p: [f64; 2]| {
+        let j = p2_jacobian(coords, &p2_ref_grads(p));
+        j[0][0] * j[1][1] - j[0][1] * j[1][0]
+    };
+    let (f00, f10, f01) = (f([0.0, 0.0]), f([1.0, 0.0]), f([0.0, 1.0]));
+    let (fh0, f0h, fhh) = (f([0.5, 0.0]), f([0.0, 0.5]), f([0.5, 0.5]));
+    let c0 = f00;
+    let c3 = 2.0 * f10 + 2.0 * c0 - 4.0 * fh0;
+    let c1 = f10 - c0 - c3;
+    let c5 = 2.0 * f01 + 2.0 * c0 - 4.0 * f0h;
+    let c2 = f01 - c0 - c5;
+    let c4 = 4.0 * (fhh - c0 - 0.5 * c1 - 0.5 * c2 - 0.25 * c3 - 0.25 * c5);
+    let poly = |x: f64, y: f64| c0 + c1 * x + c2 * y + c3 * x * x + c4 * x * y + c5 * y * y;
+    let mut m = f00.min(f10).min(f01);
+    // Edges (values at t = 0, ½, 1).
+    for (g0, gm, g1, p, q) in [
+        (f00, fh0, f10, [0.0, 0.0], [1.0, 0.0]),
+        (f10, fhh, f01, [1.0, 0.0], [0.0, 1.0]),
+        (f01, f0h, f00, [0.0, 1.0], [0.0, 0.0]),
+    ] {
+        let a = 2.0 * g0 - 4.0 * gm + 2.0 * g1;
+        let b = g1 - g0 - a;
+        if a > 0.0 {
+            let t = -b / (2.0 * a);
+            if t > 0.0 && t < 1.0 {
+                let x = p[0] + t * (q[0] - p[0]);
+                let y = p[1] + t * (q[1] - p[1]);
+                m = m.min(poly(x, y));
+            }
+        }
+    }
+    // Interior minimum: positive-definite Hessian [[2c₃, c₄], [c₄, 2c₅]].
+    let det_h = 4.0 * c3 * c5 - c4 * c4;
+    if c3 > 0.0 && det_h > 0.0 {
+        let x = (-c1 * 2.0 * c5 + c2 * c4) / det_h;
+        let y = (-2.0 * c3 * c2 + c4 * c1) / det_h;
+        if x > 0.0 && y > 0.0 && x + y < 1.0 {
+            m = m.min(poly(x, y));
+        }
+    }
+    m
 }
 
 #[derive(Default, Clone, Copy)]
