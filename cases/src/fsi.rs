@@ -570,15 +570,25 @@ pub fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acce
 /// Builds meshes, solvers, mesh motion and the coupler for `scene`.
 pub fn build(scene: &Scene) -> Result<Built, String> {
     let t0 = Instant::now();
-    if scene.mesh.file.is_some() {
-        return Err("mesh.file: reading Gmsh meshes into the solvers is not available yet (the kernel has no .msh reader); remove mesh.file to use the generator".into());
-    }
-    let channel = ChannelSpec::centred(scene.channel.length, scene.channel.height);
-    let spec = particle_spec(scene);
     let sz = sizing(scene);
-    let meshes =
-        meshgen::mesh_channel_with_particle(&channel, Some(&spec), &sz, scene.mesh.symmetric)
-            .map_err(|e| format!("mesh generation: {e}"))?;
+    let meshes = match &scene.mesh.file {
+        Some(file) => {
+            crate::gmsh::check_scene_file(
+                file,
+                scene.channel.length,
+                scene.channel.height,
+                scene.particle.centre,
+            )
+            .map_err(|e| format!("mesh.file: {e}"))?
+            .meshes
+        }
+        None => {
+            let channel = ChannelSpec::centred(scene.channel.length, scene.channel.height);
+            let spec = particle_spec(scene);
+            meshgen::mesh_channel_with_particle(&channel, Some(&spec), &sz, scene.mesh.symmetric)
+                .map_err(|e| format!("mesh generation: {e}"))?
+        }
+    };
     let solid_mesh = meshes
         .solid
         .clone()
@@ -864,8 +874,15 @@ impl CoupledStepper for FsiStepper {
 /// Builds the coupled system for `scene` and runs it with [`runner::run`].
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
-    if scene.mesh.file.is_some() {
-        return Err(RunError::Input("`mesh.file`: running on a Gmsh mesh is not available yet (the particle mesh and the interface map are built by the generator only); remove mesh.file to use the generator".into()));
+    if let Some(file) = &scene.mesh.file {
+        // Bad files are input errors (exit code 2), found before anything runs.
+        crate::gmsh::check_scene_file(
+            file,
+            scene.channel.length,
+            scene.channel.height,
+            scene.particle.centre,
+        )
+        .map_err(|e| RunError::Input(format!("`mesh.file`: {e}")))?;
     }
     let mut stepper = FsiStepper::new(scene).map_err(RunError::Failed)?;
     {

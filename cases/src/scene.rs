@@ -383,7 +383,11 @@ pub struct MeshSettings {
     pub remesh_min_quality: f64,
     /// Translate the window with the particle's mean x motion.
     pub follow_particle: bool,
-    /// A Gmsh 4.1 mesh instead of the generator (relative to the scene file).
+    /// A Gmsh 4.1 ASCII mesh instead of the generator (path relative to the scene file): 2-D
+    /// physical groups `fluid` and `particle`, 1-D groups `inlet`, `outlet`, `wall_bottom` +
+    /// `wall_top` (or `walls`) and `interface`; order-1 or order-2 triangles, metres, channel
+    /// centred at the origin. The file's channel box must match `[channel]`; the file's particle
+    /// position wins over `particle.centre` (see [`crate::gmsh`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub file: Option<PathBuf>,
 }
@@ -1177,7 +1181,15 @@ impl Scene {
             );
         }
         if let Some(file) = &m.file {
-            if let Err(e) = crate::gmsh::check_readable(file) {
+            // The whole file is read here: missing groups, non-coinciding interface nodes, a
+            // particle touching a wall or a channel box that disagrees with [channel] are
+            // input errors (exit code 2). The file's geometry wins over particle.centre.
+            if let Err(e) = crate::gmsh::check_scene_file(
+                file,
+                self.channel.length,
+                self.channel.height,
+                p.centre,
+            ) {
                 bad!("mesh.file", e);
             }
         }
