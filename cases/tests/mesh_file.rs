@@ -12,6 +12,13 @@ use cases::scene::{Scene, DEFAULT_SCENE_TOML};
 use fem_kernel::meshgen::{self, ChannelParticleMesh, ChannelSpec, ParticleShape, ParticleSpec};
 use std::path::PathBuf;
 
+fn shipped(name: &str) -> Scene {
+    cases::library::by_name(name)
+        .unwrap_or_else(|| panic!("shipped scene {name}"))
+        .parse()
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn default_scene() -> Scene {
     Scene::from_toml_str(DEFAULT_SCENE_TOML).expect("default scene parses")
 }
@@ -27,6 +34,7 @@ fn generated(scene: &Scene) -> ChannelParticleMesh {
         centre: p.centre,
         angle: p.angle_deg.to_radians(),
     };
+    assert!(matches!(p.shape, cases::scene::ParticleShape::Capsule));
     let ch = ChannelSpec::centred(scene.channel.length, scene.channel.height);
     meshgen::mesh_channel_with_particle(&ch, Some(&spec), &sizing(scene), scene.mesh.symmetric)
         .expect("default meshes")
@@ -301,5 +309,114 @@ fn bad_files_are_input_errors() {
             .any(|i| i.field == "mesh.file" && i.message.contains("channel.length")),
         "{errs:?}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The shipped example `cases/scenes/default_from_msh.toml` (the default scene on
+/// `default_from_msh.msh`) validates and its file reads. The file is written by
+/// [`regenerate_shipped_example_mesh`] (ignored: run it after a generator change).
+#[test]
+fn shipped_example_scene_reads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let scene = Scene::load(&dir.join("default_from_msh.toml")).expect("example scene loads");
+    let issues = scene.validate();
+    assert!(issues.is_empty(), "{issues:?}");
+    let m = load_channel_particle(&dir.join("default_from_msh.msh")).unwrap();
+    assert_eq!(m.file_order, 2);
+    assert_eq!(m.channel, ChannelSpec::centred(100e-6, 50e-6));
+    assert!((m.particle_centroid[0] + 20e-6).abs() < 1e-12);
+}
+
+/// Writes `cases/scenes/default_from_msh.msh` from the generator's default-scene meshes.
+#[test]
+#[ignore]
+fn regenerate_shipped_example_mesh() {
+    let scene = default_scene();
+    let text = write_channel_particle(&generated(&scene)).unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default_from_msh.msh");
+    std::fs::write(&path, text).unwrap();
+}
+
+/// Remeshing on a file mesh: the θ0 = 60° capsule of seed fig. 10b at 30 kV/m turns by ~60°
+/// in 20 ms (coarse: particle spacing 0.4 µm, far 8 µm, dt = 0.25 ms), which needs remeshes.
+/// The file only gives the initial mesh; the kernel remesher meshes the channel box around the
+/// current interface as for generated meshes, so the run from the written generator meshes
+/// has the same remeshes at the same windows and the same series. Measured: 3 remeshes each;
+/// series agree to round-off (θ to 2e-11° of 60°, the others ≤ 4e-13 of their range); asserted to 1e-8 relative to each
+/// column's range, far below the coupling tolerance 1e-4 of the displacement increment.
+#[test]
+fn remeshing_on_a_file_mesh_matches_generator() {
+    use cases::study::{quick, run_watched, with_resolution};
+    let s = with_resolution(
+        &quick(&shipped("fig10b_e30"), 20e-3, 1e-3),
+        0.4e-6,
+        8e-6,
+        2.5e-4,
+    );
+    let dir = temp_dir("remesh");
+    let path = dir.join("fig10b.msh");
+    std::fs::write(&path, write_channel_particle(&generated(&s)).unwrap()).unwrap();
+    let mut f = s.clone();
+    f.mesh.file = Some(path);
+    let a = run_watched(&s, &dir.join("generator"), &[]).unwrap();
+    let b = run_watched(&f, &dir.join("file"), &[]).unwrap();
+    eprintln!(
+        "remeshes: generator {}, file {}; theta {:.4} / {:.4} deg",
+        a.watch.remeshes,
+        b.watch.remeshes,
+        a.last("theta_deg"),
+        b.last("theta_deg")
+    );
+    assert!(a.watch.remeshes >= 1, "the 60° turn needs a remesh");
+    assert_eq!(a.watch.remeshes, b.watch.remeshes);
+    assert_eq!(a.col("t"), b.col("t"));
+    for name in ["xc", "yc", "up", "vp", "theta_deg", "bend", "stretch_D"] {
+        let (u, v) = (a.col(name), b.col(name));
+        assert_eq!(u.len(), v.len());
+        let range = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let d = u
+            .iter()
+            .zip(&v)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        eprintln!("{name}: max |file - generator| = {d:.3e} (range {range:.3e})");
+        assert!(
+            d <= 1e-8 * range,
+            "{name}: differs by {d:e} (range {range:e})"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `ekfsi run` on a scene whose file has no particle group: exit code 2, nothing written, one
+/// message line naming `mesh.file` and the group.
+#[test]
+fn cli_run_with_bad_file_exits_2() {
+    let dir = temp_dir("cli");
+    let mut m = generated(&default_scene());
+    m.solid.as_mut().unwrap().elements.clear();
+    m.solid.as_mut().unwrap().boundary.clear();
+    std::fs::write(dir.join("bad.msh"), write_channel_particle(&m).unwrap()).unwrap();
+    let scene = DEFAULT_SCENE_TOML.replace("# file = \"particle.msh\"", "file = \"bad.msh\"");
+    assert!(
+        scene.contains("file = \"bad.msh\""),
+        "template layout changed"
+    );
+    std::fs::write(dir.join("s.toml"), scene).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ekfsi"))
+        .args(["run", "s.toml", "--out", "out", "-q"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.contains("mesh.file"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        line.contains("\"particle\"") && line.contains("no triangles"),
+        "{line}"
+    );
+    assert!(!dir.join("out").exists(), "a run folder was written");
     let _ = std::fs::remove_dir_all(&dir);
 }
