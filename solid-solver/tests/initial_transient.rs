@@ -1,0 +1,89 @@
+//! Why generalised-α (ρ∞ < 1) failed in window 0 of the coupled seed runs (issue 8).
+//!
+//! The seed capsule is nearly massless on the coupling time scale (nodal mass ρh² ≈
+//! 2e-11 kg/m against surface nodal forces), so the *consistent* initial acceleration
+//! `a₀ = M⁻¹(f − f_int)` of a start from rest under surface forces is huge and
+//! concentrated on the surface nodes. The first step's velocity is
+//! `v₁ = γ/(β dt) Δu + (1 − γ/β) v₀ + dt (1 − γ/(2β)) a₀`: for Newmark average
+//! acceleration (γ = 2β) the a₀ term vanishes, for generalised-α with ρ∞ = 0.5
+//! (γ = 5/6, β = 4/9) it is dt·a₀/16, which the coupler hands to the fluid as interface
+//! velocity. Measured (capsule, resolution 0.4, G = 25 Pa, ρ = 1000 kg/m³, uniform
+//! surface nodal forces totalling 1e-7 N/m, dt = 1e-4 s, no fluid): largest non-rigid
+//! interface velocity after step 1 = 3.7e-4 m/s (Newmark), 4.8e-4 (ρ∞ = 0.9), 3.1e-3
+//! (ρ∞ = 0.5), against the rigid velocity F dt/m = 4.3e-4 m/s; with a₀ = 0 instead
+//! (experiment), ρ∞ = 0.5 gives 2.7e-4 m/s (11× less) but the mean velocity lags by half a
+//! step (3.6e-4 instead of 4.3e-4).
+use fem_kernel::meshgen::channel::{
+    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
+};
+use solid_solver::*;
+
+fn seed_capsule(resolution: f64) -> (fem_kernel::mesh::TriMesh, Vec<usize>) {
+    let m = mesh_channel_with_particle(
+        &ChannelSpec::centred(100e-6, 50e-6),
+        Some(&ParticleSpec {
+            shape: ParticleShape::Capsule {
+                length: 12e-6,
+                radius: 1e-6,
+            },
+            centre: [-20e-6, 0.0],
+            angle: std::f64::consts::FRAC_PI_2,
+        }),
+        &MeshSizing::from_resolution(resolution, 1e-6),
+        false,
+    )
+    .unwrap();
+    (m.solid.unwrap(), m.interface.solid_nodes)
+}
+
+#[test]
+fn generalised_alpha_carries_the_initial_acceleration_into_the_first_velocity() {
+    let (mesh, iface) = seed_capsule(0.4);
+    let n = iface.len();
+    let total = [1e-7, 0.0];
+    let forces: Vec<[f64; 2]> = (0..n).map(|_| [total[0] / n as f64, 0.0]).collect();
+    let mut first = Vec::new();
+    for ti in [
+        TimeIntegration::NewmarkAverageAcceleration,
+        TimeIntegration::GeneralizedAlpha { rho_inf: 0.9 },
+        TimeIntegration::GeneralizedAlpha { rho_inf: 0.5 },
+    ] {
+        let mut cfg = SolidConfig::free_particle(
+            MaterialModel::NeoHookean {
+                shear_modulus: 25.0,
+            },
+            1000.0,
+        );
+        cfg.time_integration = ti;
+        let mut s = HyperelasticSolid::new(mesh.clone(), iface.clone(), cfg).unwrap();
+        let area = s.area();
+        let v_rigid = total[0] * 1e-4 / (1000.0 * area);
+        for step in 0..4 {
+            s.save_state();
+            let m = s.solve_step(1e-4, &forces).unwrap();
+            s.accept_step();
+            let mean = s.mean_velocity();
+            let dev = m
+                .velocity
+                .iter()
+                .map(|v| ((v[0] - mean[0]).powi(2) + (v[1] - mean[1]).powi(2)).sqrt())
+                .fold(0.0, f64::max);
+            if step == 0 {
+                first.push(dev);
+            }
+            // the rigid-body motion is exact for every integrator
+            assert!((mean[0] / (v_rigid * (step + 1) as f64) - 1.0).abs() < 1e-6);
+            println!(
+                "{ti:?} step {step}: mean v_x {:.4e} (rigid F t/m {:.4e}), max |v_iface − mean| {:.3e} m/s",
+                mean[0],
+                v_rigid * (step + 1) as f64,
+                dev
+            );
+        }
+    }
+    // ρ∞ = 0.5 puts dt a₀ / 16 into v₁: ≥ 5× the non-rigid velocity of Newmark
+    assert!(
+        first[2] > 5.0 * first[0],
+        "first-step non-rigid velocities {first:?}"
+    );
+}
