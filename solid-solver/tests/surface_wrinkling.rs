@@ -21,6 +21,11 @@ struct Path {
 }
 
 fn compress(nx: usize, ny: usize, lambda_min: f64, dl: f64) -> Path {
+    compress_with(nx, ny, lambda_min, dl, 4)
+}
+
+/// [`compress`] with another triangle quadrature degree.
+fn compress_with(nx: usize, ny: usize, lambda_min: f64, dl: f64, quadrature_degree: usize) -> Path {
     let (w, h) = (2e-6, 1e-6);
     let g = 25.0;
     let mut mesh = rectangle([0.0, 0.0], w, h, nx, ny).unwrap();
@@ -67,7 +72,7 @@ fn compress(nx: usize, ny: usize, lambda_min: f64, dl: f64) -> Path {
             max_iterations: 40,
             ..NewtonSettings::default()
         },
-        quadrature_degree: 4,
+        quadrature_degree,
     };
     let mut solid = HyperelasticSolid::new(mesh, Vec::new(), cfg).unwrap();
     let n_nodes = solid.mesh().n_nodes();
@@ -130,7 +135,8 @@ fn compress(nx: usize, ny: usize, lambda_min: f64, dl: f64) -> Path {
 /// alternately normal to it), the shape of the fig. 8a tip fold. Its onset stretch does not
 /// depend on h (the mode is self-similar in element units), and lies above Biot's 0.544:
 /// the continuum is stable there at every wavelength, so the discrete P2–P1 system has a
-/// spurious element-scale surface mode ~16 % before the physical instability.
+/// spurious element-scale surface mode ~16 % before the physical instability. The onset is
+/// the same with quadrature degree 2, 4, 6 or 8 (not an under-integration mode).
 #[test]
 fn compressed_block_surface_mode_is_element_scale_and_precedes_biot() {
     let biot = 0.5437;
@@ -167,4 +173,15 @@ fn compressed_block_surface_mode_is_element_scale_and_precedes_biot() {
         "onsets {onsets:?} depend on the mesh"
     );
     assert!(lo > biot + 0.06, "onsets {onsets:?} not above Biot {biot}");
+    // Not an under-integration (hourglass) mode: quadrature degrees 2 and 8 give the same
+    // onset on the coarsest mesh (measured 0.63 for degrees 2, 4, 6, 8).
+    for q in [2, 8] {
+        let p = compress_with(8, 4, 0.58, 0.01, q);
+        let onset = p.rows.iter().find(|r| r.1 > 15.0).map(|r| r.0);
+        assert!(
+            onset.is_some_and(|l| (l - onsets[0]).abs() < 0.011),
+            "quadrature degree {q}: onset {onset:?} vs {}",
+            onsets[0]
+        );
+    }
 }
