@@ -773,7 +773,7 @@ pub fn write_channel_particle_with(
         .ok_or("write_channel_particle: the mesh has no particle")?;
     let f = &m.fluid;
     let im = &m.interface;
-    if im.fluid_nodes.len() != im.solid_nodes.len() || im.fluid_nodes.len() % 2 != 0 {
+    if im.fluid_nodes.len() != im.solid_nodes.len() || !im.fluid_nodes.len().is_multiple_of(2) {
         return Err("write_channel_particle: the interface map is not a P2 loop".into());
     }
     let nf = f.n_nodes();

@@ -420,3 +420,70 @@ fn cli_run_with_bad_file_exits_2() {
     assert!(!dir.join("out").exists(), "a run folder was written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A file written by Gmsh 4.15 itself (Python API: OCC rectangle 100 × 50 µm fragmented with
+/// an ellipse of semi-axes 3 × 2 µm at (−20, 0) µm, physical groups fluid, particle, inlet,
+/// outlet, walls (both walls in one group), interface; size 1 µm on the ellipse, 12 µm max,
+/// `setOrder(2)`, MshFileVersion 4.1): entity blocks for points and curves, padded bounding
+/// boxes, signed bounding tags. Checked: the walls split by side, P2 areas (curved edges) add up
+/// to the channel's, the particle's area and centroid are the ellipse's, the interface loop is
+/// CCW with twins at the same points.
+#[test]
+fn reads_a_gmsh_written_order_two_file() {
+    let r = parse_channel_particle(include_str!("gmsh_ellipse_order2.msh")).unwrap();
+    assert_eq!(r.file_order, 2);
+    assert_eq!(r.channel, ChannelSpec::centred(100e-6, 50e-6));
+    let m = &r.meshes;
+    let f = &m.fluid;
+    for (name, y) in [("wall_bottom", -25e-6), ("wall_top", 25e-6)] {
+        let nodes = f.part_nodes(f.part_id(name).unwrap());
+        assert!(nodes.len() > 2, "{name}");
+        assert!(
+            nodes.iter().all(|&n| (f.nodes[n][1] - y).abs() < 1e-15),
+            "{name}"
+        );
+    }
+    let p2_area = |mesh: &fem_kernel::mesh::TriMesh| -> f64 {
+        let mut el = fem_kernel::element::P2Element::new(4);
+        (0..mesh.n_elements())
+            .map(|e| {
+                el.reinit(&mesh.element_coords(e));
+                el.jxw.iter().sum::<f64>()
+            })
+            .sum()
+    };
+    let s = m.solid.as_ref().unwrap();
+    let (af, ap) = (p2_area(f), p2_area(s));
+    assert!(
+        (af + ap - 5e-9).abs() < 1e-12 * 5e-9,
+        "fluid + particle = {}",
+        af + ap
+    );
+    // Curved P2 edges (Gmsh's edge nodes on the ellipse) at h ≈ 1 µm: measured area error
+    // 8.5e-5 relative; straight-sided triangles on the same vertices miss by 2.7e-2, so the
+    // bound 3e-4 fails if the file's edge nodes were replaced by chord midpoints.
+    let ellipse = std::f64::consts::PI * 6e-12;
+    let straight = (r.particle_area - ellipse).abs() / ellipse;
+    eprintln!(
+        "particle area error: P2 {:.2e}, straight-sided {straight:.2e}",
+        (ap - ellipse).abs() / ellipse
+    );
+    assert!(
+        (ap - ellipse).abs() < 3e-4 * ellipse,
+        "particle area {ap:e}"
+    );
+    assert!(straight > 3e-3, "straight-sided area error {straight:e}");
+    assert!((r.particle_centroid[0] + 20e-6).abs() < 1e-8 && r.particle_centroid[1].abs() < 1e-8);
+    let n = m.interface.len();
+    assert_eq!(n % 2, 0);
+    let mut twice_area = 0.0;
+    for k in 0..n {
+        let (a, b) = (
+            f.nodes[m.interface.fluid_nodes[k]],
+            f.nodes[m.interface.fluid_nodes[(k + 1) % n]],
+        );
+        twice_area += a[0] * b[1] - b[0] * a[1];
+        assert_eq!(a, s.nodes[m.interface.solid_nodes[k]]);
+    }
+    assert!(twice_area > 0.0, "interface loop is not counter-clockwise");
+}
