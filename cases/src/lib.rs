@@ -10,7 +10,7 @@
 //! | [`plots`] | the pictures: outlines at times, curves (velocity vs field), flow field |
 //! | [`output`] | atomic writes, CSV tables, run-folder rules (`--force`, `--resume`) |
 //! | [`runner`] | the time-window driver: retries with dt/2, checkpoints, progress, series.csv |
-//! | [`gmsh`] | readability check of a scene's Gmsh mesh |
+//! | [`gmsh`] | a scene's Gmsh mesh file: check, read into fluid + particle meshes with the interface map, write |
 //! | [`library`] | the scenes shipped in `cases/scenes/` (one per seed figure member) |
 
 pub mod bench;
