@@ -29,23 +29,11 @@
 //! 240 windows, 2.7 iterations/window, 3 remeshes, θ(30 ms) = 0.005°, area drift 5e-10,
 //! ≈ 10 s. Both run in CI.
 
-use cases::library::by_name;
+mod common;
+
 use cases::scene::Scene;
-use cases::study::{quick, run_watched, with_resolution, StudyRun};
-use std::path::PathBuf;
-
-fn scene(name: &str) -> Scene {
-    by_name(name)
-        .unwrap_or_else(|| panic!("shipped scene {name} exists"))
-        .parse()
-        .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn dir(name: &str) -> PathBuf {
-    std::env::temp_dir()
-        .join(format!("ekfsi-alignment-{}", std::process::id()))
-        .join(name)
-}
+use cases::study::{quick, with_resolution, StudyRun};
+use common::{assert_healthy, run_logged, scene};
 
 /// |θ| folded to the distance from the field axis (degrees, in [0, 90]).
 fn from_axis(theta_deg: f64) -> f64 {
@@ -54,73 +42,18 @@ fn from_axis(theta_deg: f64) -> f64 {
 }
 
 fn run_and_check(label: &str, s: &Scene, max_failed_attempts: usize) -> StudyRun {
-    let t0 = std::time::Instant::now();
-    let r = run_watched(s, &dir(label), &[]).unwrap_or_else(|e| panic!("{label}: run failed: {e}"));
-    let w = &r.watch;
-    let theta = r.col("theta_deg");
-    let t = r.col("t");
-    eprintln!(
-        "{label}: {} windows ({} failed attempts), wall {:.1} s, iterations mean {:.1} max {}, \
-         remeshes {}, area drift {:.2e}, min det J solid {:.3} fluid {:.3}, t_end {:.4e}, theta {:.3}",
-        w.windows,
-        w.failed_attempts,
-        t0.elapsed().as_secs_f64(),
-        r.summary.mean_iterations,
-        w.iterations.iter().max().copied().unwrap_or(0),
-        w.remeshes,
-        w.max_relative_area_change,
-        w.min_solid_relative_det_j,
-        w.min_fluid_relative_det_j,
-        r.summary.t_end,
-        r.last("theta_deg"),
-    );
-    for (ti, th) in t.iter().zip(&theta) {
+    let r = run_logged("alignment", label, s, &[]);
+    for (ti, th) in r.col("t").iter().zip(&r.col("theta_deg")) {
         eprintln!("  t = {:6.2} ms  theta = {th:8.3}°", ti * 1e3);
     }
-    assert!(
-        (r.summary.t_end - s.time.end).abs() <= 1e-9 * s.time.end,
-        "{label}: reached t = {:e}, not the end {:e}",
-        r.summary.t_end,
-        s.time.end
-    );
-    assert!(
-        w.failed_attempts <= max_failed_attempts,
-        "{label}: {} failed attempts (bound {max_failed_attempts})",
-        w.failed_attempts
-    );
-    assert!(
-        w.non_finite.is_none(),
-        "{label}: non-finite {:?}",
-        w.non_finite
-    );
-    assert!(
-        w.min_solid_relative_det_j > 0.0,
-        "{label}: inverted solid element, min relative det J {}",
-        w.min_solid_relative_det_j
-    );
-    assert!(
-        w.min_fluid_relative_det_j > 0.0,
-        "{label}: inverted fluid element, min relative det J {}",
-        w.min_fluid_relative_det_j
-    );
-    assert!(
-        w.max_relative_area_change < 1e-3,
-        "{label}: area drift {:e} ≥ 1e-3",
-        w.max_relative_area_change
-    );
-    let max_it = w.iterations.iter().max().copied().unwrap_or(0);
-    assert!(
-        max_it < s.coupling.max_iterations,
-        "{label}: a window used {max_it} iterations (limit {})",
-        s.coupling.max_iterations
-    );
+    assert_healthy(label, s, &r, max_failed_attempts);
     assert!(
         from_axis(r.last("theta_deg")) < 3.0,
         "{label}: not aligned, theta = {}°",
         r.last("theta_deg")
     );
     assert!(
-        w.remeshes >= 1,
+        r.watch.remeshes >= 1,
         "{label}: the 60° rotation needs at least one remesh"
     );
     r

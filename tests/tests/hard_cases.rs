@@ -12,92 +12,18 @@
 //!
 //! Coarse meshes (particle spacing 0.4 µm, far 8 µm) keep the file within ~2 minutes.
 
-use cases::library::by_name;
-use cases::scene::Scene;
-use cases::study::{quick, run_watched, with_resolution, StudyRun};
-use std::path::PathBuf;
+mod common;
 
-fn scene(name: &str) -> Scene {
-    by_name(name)
-        .unwrap_or_else(|| panic!("shipped scene {name} exists"))
-        .parse()
-        .unwrap_or_else(|e| panic!("{e}"))
-}
+use cases::scene::Scene;
+use cases::study::{quick, with_resolution, StudyRun};
+use common::{assert_healthy, scene};
 
 fn coarse(s: &Scene, end: f64, step: f64) -> Scene {
     with_resolution(&quick(s, end, end.min(1e-3)), 0.4e-6, 8e-6, step)
 }
 
-fn dir(name: &str) -> PathBuf {
-    std::env::temp_dir()
-        .join(format!("ekfsi-hard-{}", std::process::id()))
-        .join(name)
-}
-
 fn run(label: &str, s: &Scene, fail: &[usize]) -> StudyRun {
-    let t0 = std::time::Instant::now();
-    let r =
-        run_watched(s, &dir(label), fail).unwrap_or_else(|e| panic!("{label}: run failed: {e}"));
-    let w = &r.watch;
-    eprintln!(
-        "{label}: {} windows ({} failed attempts), wall {:.1} s, iterations mean {:.1} max {}, remeshes {}, area drift {:.2e}, min det J solid {:.3} fluid {:.3}, t_end {:.4e}, bend {:.4}, theta {:.3}",
-        w.windows,
-        w.failed_attempts,
-        t0.elapsed().as_secs_f64(),
-        r.summary.mean_iterations,
-        w.iterations.iter().max().copied().unwrap_or(0),
-        w.remeshes,
-        w.max_relative_area_change,
-        w.min_solid_relative_det_j,
-        w.min_fluid_relative_det_j,
-        r.summary.t_end,
-        r.last("bend"),
-        r.last("theta_deg"),
-    );
-    r
-}
-
-/// The checks listed in the file header; at most `max_failed_attempts` retried attempts.
-fn assert_healthy(label: &str, s: &Scene, r: &StudyRun, max_failed_attempts: usize) {
-    let w = &r.watch;
-    assert!(
-        (r.summary.t_end - s.time.end).abs() <= 1e-9 * s.time.end,
-        "{label}: reached t = {:e}, not the end {:e}",
-        r.summary.t_end,
-        s.time.end
-    );
-    assert!(
-        w.failed_attempts <= max_failed_attempts,
-        "{label}: {} failed attempts (bound {max_failed_attempts}) at dt = {:e}",
-        w.failed_attempts,
-        s.time.step
-    );
-    assert!(
-        w.non_finite.is_none(),
-        "{label}: non-finite {:?}",
-        w.non_finite
-    );
-    assert!(
-        w.min_solid_relative_det_j > 0.0,
-        "{label}: inverted solid element, min relative det J {}",
-        w.min_solid_relative_det_j
-    );
-    assert!(
-        w.min_fluid_relative_det_j > 0.0,
-        "{label}: inverted fluid element, min relative det J {}",
-        w.min_fluid_relative_det_j
-    );
-    assert!(
-        w.max_relative_area_change < 1e-3,
-        "{label}: area drift {:e} ≥ 1e-3",
-        w.max_relative_area_change
-    );
-    let max_it = w.iterations.iter().max().copied().unwrap_or(0);
-    assert!(
-        max_it < s.coupling.max_iterations,
-        "{label}: a window used {max_it} iterations (limit {})",
-        s.coupling.max_iterations
-    );
+    common::run_logged("hard", label, s, fail)
 }
 
 // The softest seed particle (G0 = 12.5 Pa, fig. 7a) in the strongest seed field (30 kV/m),

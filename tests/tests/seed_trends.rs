@@ -11,20 +11,14 @@
 //! Runs sharing a scene family are grouped in one test; each test collects every failed trend
 //! and reports them all at the end.
 
-use cases::library::by_name;
+mod common;
+
 use cases::scene::Scene;
-use cases::study::{quick, run_watched, with_resolution, StudyRun};
-use std::path::PathBuf;
+use cases::study::{quick, with_resolution, StudyRun};
+use common::scene;
 
 /// Particle spacing (m), far spacing (m), time step (s) of the coarse runs.
 const COARSE: (f64, f64, f64) = (0.4e-6, 8e-6, 2.5e-4);
-
-fn scene(name: &str) -> Scene {
-    by_name(name)
-        .unwrap_or_else(|| panic!("shipped scene {name} exists"))
-        .parse()
-        .unwrap_or_else(|e| panic!("{e}"))
-}
 
 /// Coarse copy of `s` to `end` (s), rows every `every` (s). At E ≥ 20 kV/m the step is halved
 /// (measured: at 2.5e-4 s nearly every window of the 20 kV/m scenes failed and was retried at
@@ -44,29 +38,8 @@ fn coarse(s: &Scene, end: f64, every: f64) -> Scene {
     with_resolution(&q, COARSE.0, COARSE.1, dt)
 }
 
-fn dir(name: &str) -> PathBuf {
-    std::env::temp_dir()
-        .join(format!("ekfsi-tests-{}", std::process::id()))
-        .join(name)
-}
-
 fn run(label: &str, s: &Scene) -> StudyRun {
-    let t0 = std::time::Instant::now();
-    let r = run_watched(s, &dir(label), &[]).unwrap_or_else(|e| panic!("{label}: run failed: {e}"));
-    eprintln!(
-        "{label}: {} windows, wall {:.1} s, mean iters {:.1}, retried {}, area drift {:.2e}, t_end {:.4e}: up {:.4e} theta {:.4} bend {:.4} D {:.4}",
-        r.summary.windows,
-        t0.elapsed().as_secs_f64(),
-        r.summary.mean_iterations,
-        r.summary.retried_windows,
-        r.watch.max_relative_area_change,
-        r.last("t"),
-        r.last("up"),
-        r.last("theta_deg"),
-        r.last("bend"),
-        r.last("stretch_D"),
-    );
-    r
+    common::run_logged("trends", label, s, &[])
 }
 
 fn check(failures: &mut Vec<String>, ok: bool, what: String) {
