@@ -1,6 +1,8 @@
 //! Scene-facing configuration of a solid participant (SI units throughout).
 
-use crate::material::{LinearElastic, Material, NeoHookean, StVenantKirchhoff, Volumetric};
+use crate::material::{
+    LinearElastic, Material, NeoHookean, StVenantKirchhoff, StabilizedNeoHookean, Volumetric,
+};
 use serde::{Deserialize, Serialize};
 
 /// The particle model: a choice, not an effect (DESIGN.md §6).
@@ -8,6 +10,14 @@ use serde::{Deserialize, Serialize};
 pub enum MaterialModel {
     /// Incompressible neo-Hookean, `W = G/2 (I_c − 3)`, `J = 1` (mixed P2–P1). G in Pa.
     NeoHookean { shear_modulus: f64 },
+    /// Incompressible neo-Hookean (mixed P2–P1) plus the pointwise Jacobian penalty
+    /// `κ_s/2 (J − 1)²` ([`crate::material::StabilizedNeoHookean`]): G and κ_s in Pa. The
+    /// penalty vanishes on incompressible fields; it suppresses the element-scale mode in
+    /// which the discrete J oscillates inside the elements (tests/surface_wrinkling.rs).
+    NeoHookeanStabilized {
+        shear_modulus: f64,
+        jacobian_penalty: f64,
+    },
     /// Nearly incompressible neo-Hookean with bulk modulus κ (Pa), mixed P2–P1.
     NeoHookeanNearlyIncompressible {
         shear_modulus: f64,
@@ -55,6 +65,22 @@ impl MaterialModel {
                 Some(Box::new(NeoHookean {
                     shear_modulus,
                     volumetric: Volumetric::Incompressible,
+                }))
+            }
+            MaterialModel::NeoHookeanStabilized {
+                shear_modulus,
+                jacobian_penalty,
+            } => {
+                pos("shear_modulus", shear_modulus)?;
+                if !(jacobian_penalty.is_finite() && jacobian_penalty >= 0.0) {
+                    return Err(format!(
+                        "material: jacobian_penalty must be a finite number ≥ 0 (Pa), got \
+                         {jacobian_penalty}; a few times shear_modulus is typical"
+                    ));
+                }
+                Some(Box::new(StabilizedNeoHookean {
+                    shear_modulus,
+                    jacobian_penalty,
                 }))
             }
             MaterialModel::NeoHookeanNearlyIncompressible {

@@ -135,6 +135,64 @@ impl Material for NeoHookean {
     }
 }
 
+/// Incompressible neo-Hookean (mixed u–p, `J = 1` in the weak P1 sense) with a pointwise
+/// Jacobian penalty: `W = G/2 (I_c − 3) − G ln J + κ_s/2 (J − 1)²`.
+///
+/// The P1 pressure enforces `∫ q (J − 1) = 0` for every P1 `q` only, so the discrete `J`
+/// can oscillate inside the elements at no cost from the constraint; the penalty charges
+/// those oscillations. It vanishes on every exactly incompressible field, so it does not
+/// change the continuum problem (a consistent stabilisation), and the discrete solution
+/// approaches the unstabilised one as the mesh is refined. `κ_s` (Pa) is a few G.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StabilizedNeoHookean {
+    /// Shear modulus G (Pa).
+    pub shear_modulus: f64,
+    /// Penalty modulus κ_s (Pa) on the pointwise `J − 1`.
+    pub jacobian_penalty: f64,
+}
+
+impl Material for StabilizedNeoHookean {
+    fn name(&self) -> &'static str {
+        "neo-Hookean (incompressible, mixed u-p, Jacobian-penalty stabilised)"
+    }
+    fn stress_and_tangent(&self, f: &Mat2) -> (Mat2, Tangent) {
+        let base = NeoHookean {
+            shear_modulus: self.shear_modulus,
+            volumetric: Volumetric::Incompressible,
+        };
+        let (mut p, mut a) = base.stress_and_tangent(f);
+        let k = self.jacobian_penalty;
+        let jm1 = det(f) - 1.0;
+        let c = cofactor(f);
+        for i in 0..2 {
+            for jj in 0..2 {
+                p[i][jj] += k * jm1 * c[i][jj];
+                for m in 0..2 {
+                    for l in 0..2 {
+                        a[2 * i + jj][2 * m + l] += k
+                            * (c[i][jj] * c[m][l]
+                                + jm1 * COFACTOR_DERIVATIVE[2 * i + jj][2 * m + l]);
+                    }
+                }
+            }
+        }
+        (p, a)
+    }
+    fn energy_density(&self, f: &Mat2) -> f64 {
+        let base = NeoHookean {
+            shear_modulus: self.shear_modulus,
+            volumetric: Volumetric::Incompressible,
+        };
+        base.energy_density(f) + 0.5 * self.jacobian_penalty * (det(f) - 1.0).powi(2)
+    }
+    fn volumetric(&self) -> Volumetric {
+        Volumetric::Incompressible
+    }
+    fn reference_modulus(&self) -> f64 {
+        self.shear_modulus
+    }
+}
+
 /// St. Venant–Kirchhoff, plane strain: `S = λ tr(E) I + 2μ E`, `E = ½(FᵀF − I)`,
 /// `P = F S`, `W = λ/2 (tr E)² + μ E:E`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -319,6 +377,33 @@ mod tests {
         });
         check_tangent(&StVenantKirchhoff::from_shear_poisson(2.0, 0.4));
         check_tangent(&LinearElastic::from_shear_poisson(2.0, 0.3));
+        check_tangent(&StabilizedNeoHookean {
+            shear_modulus: 3.0,
+            jacobian_penalty: 12.0,
+        });
+    }
+
+    /// The Jacobian penalty is zero on isochoric states: same stress as the plain law.
+    #[test]
+    fn jacobian_penalty_vanishes_when_incompressible() {
+        let plain = NeoHookean {
+            shear_modulus: 3.0,
+            volumetric: Volumetric::Incompressible,
+        };
+        let stab = StabilizedNeoHookean {
+            shear_modulus: 3.0,
+            jacobian_penalty: 50.0,
+        };
+        let f = [[1.3, 0.4], [0.1, (1.0 + 0.4 * 0.1) / 1.3]]; // det F = 1
+        assert!((det(&f) - 1.0).abs() < 1e-15);
+        let (p0, _) = plain.stress_and_tangent(&f);
+        let (p1, _) = stab.stress_and_tangent(&f);
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((p0[i][j] - p1[i][j]).abs() < 1e-12);
+            }
+        }
+        assert!((plain.energy_density(&f) - stab.energy_density(&f)).abs() < 1e-12);
     }
 
     #[test]

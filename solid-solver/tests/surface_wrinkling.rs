@@ -21,13 +21,28 @@ struct Path {
 }
 
 fn compress(nx: usize, ny: usize, lambda_min: f64, dl: f64) -> Path {
-    compress_with(nx, ny, lambda_min, dl, 4)
+    compress_with(
+        nx,
+        ny,
+        lambda_min,
+        dl,
+        4,
+        MaterialModel::NeoHookean {
+            shear_modulus: 25.0,
+        },
+    )
 }
 
 /// [`compress`] with another triangle quadrature degree.
-fn compress_with(nx: usize, ny: usize, lambda_min: f64, dl: f64, quadrature_degree: usize) -> Path {
+fn compress_with(
+    nx: usize,
+    ny: usize,
+    lambda_min: f64,
+    dl: f64,
+    quadrature_degree: usize,
+    material: MaterialModel,
+) -> Path {
     let (w, h) = (2e-6, 1e-6);
-    let g = 25.0;
     let mut mesh = rectangle([0.0, 0.0], w, h, nx, ny).unwrap();
     let hx = w / nx as f64;
     let top = mesh.require_part("top").unwrap();
@@ -44,7 +59,7 @@ fn compress_with(nx: usize, ny: usize, lambda_min: f64, dl: f64, quadrature_degr
     }
     let reference: Vec<[f64; 2]> = top_nodes.iter().map(|&k| mesh.nodes[k]).collect();
     let cfg = SolidConfig {
-        material: MaterialModel::NeoHookean { shear_modulus: g },
+        material,
         density: 1000.0,
         time_integration: TimeIntegration::QuasiStatic,
         supports: vec![
@@ -176,12 +191,56 @@ fn compressed_block_surface_mode_is_element_scale_and_precedes_biot() {
     // Not an under-integration (hourglass) mode: quadrature degrees 2 and 8 give the same
     // onset on the coarsest mesh (measured 0.63 for degrees 2, 4, 6, 8).
     for q in [2, 8] {
-        let p = compress_with(8, 4, 0.58, 0.01, q);
+        let p = compress_with(
+            8,
+            4,
+            0.58,
+            0.01,
+            q,
+            MaterialModel::NeoHookean {
+                shear_modulus: 25.0,
+            },
+        );
         let onset = p.rows.iter().find(|r| r.1 > 15.0).map(|r| r.0);
         assert!(
             onset.is_some_and(|l| (l - onsets[0]).abs() < 0.011),
             "quadrature degree {q}: onset {onset:?} vs {}",
             onsets[0]
         );
+    }
+}
+
+/// The same block with the pointwise Jacobian penalty κ_s = 4 G
+/// (`MaterialModel::NeoHookeanStabilized`): the element-scale mode is gone, and the first
+/// instability is a smooth wave at Biot's stretch. Measured (onset = amplification > 15):
+/// 8×4 none down to 0.51 (Newton stops there), 16×8 none down to 0.54, 32×16 at λ = 0.54
+/// with lag-1 alternation −0.92 (a wave over many elements); amplification at λ = 0.6:
+/// 1.2 / 1.8 / 1.7 (unstabilised: the 2h mode has long grown, > 15 from λ = 0.63).
+/// κ_s = G, 10 G and 100 G give onsets 0.53–0.54 as well.
+#[test]
+fn jacobian_penalty_removes_the_element_mode_and_recovers_biot() {
+    let biot = 0.5437;
+    let material = MaterialModel::NeoHookeanStabilized {
+        shear_modulus: 25.0,
+        jacobian_penalty: 100.0,
+    };
+    for (nx, ny) in [(8, 4), (16, 8), (32, 16)] {
+        let p = compress_with(nx, ny, 0.5, 0.01, 4, material);
+        let onset = p.rows.iter().find(|r| r.1 > 15.0).copied();
+        println!(
+            "stabilised {nx}x{ny}: onset {onset:?}, Newton stopped at {:?}",
+            p.failed_at.as_ref().map(|f| f.0)
+        );
+        // nothing grows before Biot's stretch (one load step of tolerance)
+        assert!(
+            p.rows.iter().all(|r| r.0 < biot + 0.01 || r.1 < 15.0),
+            "{nx}x{ny}: a mode grew before Biot: {onset:?}"
+        );
+        if let Some((_, _, alt)) = onset {
+            assert!(
+                alt < 0.0,
+                "{nx}x{ny}: the mode at onset is element-scale ({alt})"
+            );
+        }
     }
 }
