@@ -15,7 +15,7 @@
 //!
 //! The particle may share the interface nodes with the fluid (one Gmsh curve loop used by both
 //! surfaces) or have its own nodes at the same points (matched by position within 1e-9 of the
-//! channel height). The meshes are split into a fluid [`TriMesh`] with the generator's parts
+//! channel height). The meshes are split into a fluid [`TriMesh`](fem_kernel::mesh::TriMesh) with the generator's parts
 //! [`meshgen::channel::FLUID_PARTS`] and a particle mesh with the single part `interface`, with
 //! the contract's interface map: `fluid_nodes[k]` and `solid_nodes[k]` are the same point, listed
 //! counter-clockwise about the particle, vertex, edge node, vertex, … The loop starts at the
@@ -38,8 +38,9 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use fem_kernel::mesh::{BoundaryEdge, TriMesh, EDGE_CORNERS};
-use fem_kernel::meshgen::{self, ChannelParticleMesh, ChannelSpec, InterfaceMap};
+use fem_kernel::gmsh::{edge_key, EdgeKey, ElementBlock, MshFile, LINE_3, TRIANGLE_6};
+use fem_kernel::mesh::BoundaryEdge;
+use fem_kernel::meshgen::{self, ChannelParticleMesh, ChannelSpec, InterfaceMap, MeshError};
 
 /// Name of the 2-D physical group holding the fluid triangles.
 pub const FLUID_GROUP: &str = "fluid";
@@ -156,313 +157,12 @@ pub fn check_scene_file(
     Ok(m)
 }
 
-fn tok_err(section: &str, what: &str, found: Option<&str>) -> String {
-    match found {
-        Some(t) => format!("in ${section}: expected {what}, found '{t}'"),
-        None => format!("file ends inside ${section}"),
+/// The kernel's message of a Gmsh error (one line, no `gmsh:` prefix).
+fn msg(e: MeshError) -> String {
+    match e {
+        MeshError::Gmsh(m) => m,
+        other => other.to_string(),
     }
-}
-
-struct Tokens<'a> {
-    it: std::str::SplitWhitespace<'a>,
-    section: &'static str,
-}
-
-impl Tokens<'_> {
-    fn int(&mut self) -> Result<i64, String> {
-        let t = self.it.next();
-        t.and_then(|s| s.parse().ok())
-            .ok_or_else(|| tok_err(self.section, "an integer", t))
-    }
-    fn count(&mut self) -> Result<usize, String> {
-        let v = self.int()?;
-        usize::try_from(v).map_err(|_| format!("in ${}: negative count {v}", self.section))
-    }
-    fn num(&mut self) -> Result<f64, String> {
-        let t = self.it.next();
-        let v: f64 = t
-            .and_then(|s| s.parse().ok())
-            .ok_or_else(|| tok_err(self.section, "a number", t))?;
-        if !v.is_finite() {
-            return Err(format!("in ${}: non-finite number", self.section));
-        }
-        Ok(v)
-    }
-}
-
-/// One element block's elements: `(entity dim, entity tag, nodes per element, node tags)`.
-struct Block {
-    dim: usize,
-    entity: i64,
-    order: usize,
-    elements: Vec<Vec<u64>>,
-}
-
-struct RawMsh {
-    names: HashMap<(usize, i64), String>,
-    entity_phys: HashMap<(usize, i64), Vec<i64>>,
-    coords: HashMap<u64, [f64; 2]>,
-    blocks: Vec<Block>,
-}
-
-fn parse_raw(text: &str) -> Result<RawMsh, String> {
-    let mut raw = RawMsh {
-        names: HashMap::new(),
-        entity_phys: HashMap::new(),
-        coords: HashMap::new(),
-        blocks: Vec::new(),
-    };
-    let mut seen_format = false;
-    let mut rest = text;
-    while let Some(pos) = rest.find('$') {
-        rest = &rest[pos..];
-        let header_end = rest.find(char::is_whitespace).unwrap_or(rest.len());
-        let header = &rest[..header_end];
-        let end_tag = format!("$End{}", &header[1..]);
-        let body_end = rest[header_end..]
-            .find(&end_tag)
-            .map(|p| header_end + p)
-            .ok_or_else(|| format!("section {header} has no {end_tag}"))?;
-        let body = &rest[header_end..body_end];
-        rest = &rest[body_end + end_tag.len()..];
-        match header {
-            "$MeshFormat" => {
-                let mut t = body.split_whitespace();
-                let version = t.next().unwrap_or("");
-                if !version.starts_with("4.1") {
-                    return Err(format!(
-                        "format version {version}: only 4.1 is read; export with gmsh -format msh41"
-                    ));
-                }
-                if t.next() != Some("0") {
-                    return Err("binary .msh: save it as ASCII (Mesh.Binary = 0)".into());
-                }
-                seen_format = true;
-            }
-            "$PhysicalNames" => {
-                let mut ls = body.lines().map(str::trim).filter(|l| !l.is_empty());
-                let n: usize = ls
-                    .next()
-                    .and_then(|l| l.parse().ok())
-                    .ok_or("$PhysicalNames: the first line must be the count")?;
-                for _ in 0..n {
-                    let l = ls
-                        .next()
-                        .ok_or("$PhysicalNames: fewer names than announced")?;
-                    let mut p = l.splitn(3, char::is_whitespace);
-                    let dim = p.next().and_then(|s| s.parse::<usize>().ok());
-                    let tag = p.next().and_then(|s| s.parse::<i64>().ok());
-                    let (Some(dim), Some(tag)) = (dim, tag) else {
-                        return Err(format!("$PhysicalNames: bad line '{l}'"));
-                    };
-                    let name = p.next().unwrap_or("").trim().trim_matches('"').to_string();
-                    raw.names.insert((dim, tag), name);
-                }
-            }
-            "$Entities" => {
-                let mut t = Tokens {
-                    it: body.split_whitespace(),
-                    section: "Entities",
-                };
-                let counts = [t.count()?, t.count()?, t.count()?, t.count()?];
-                for (dim, &n) in counts.iter().enumerate() {
-                    for _ in 0..n {
-                        let tag = t.int()?;
-                        for _ in 0..if dim == 0 { 3 } else { 6 } {
-                            t.num()?;
-                        }
-                        let np = t.count()?;
-                        let phys = (0..np).map(|_| t.int()).collect::<Result<Vec<_>, _>>()?;
-                        if dim > 0 {
-                            for _ in 0..t.count()? {
-                                t.int()?;
-                            }
-                        }
-                        raw.entity_phys.insert((dim, tag), phys);
-                    }
-                }
-            }
-            "$Nodes" => {
-                let mut t = Tokens {
-                    it: body.split_whitespace(),
-                    section: "Nodes",
-                };
-                let n_blocks = t.count()?;
-                for _ in 0..3 {
-                    t.int()?;
-                }
-                for _ in 0..n_blocks {
-                    let dim = t.count()?;
-                    t.int()?;
-                    let parametric = t.int()? != 0;
-                    let nb = t.count()?;
-                    let tags = (0..nb)
-                        .map(|_| t.count().map(|v| v as u64))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    for tag in tags {
-                        let (x, y, _z) = (t.num()?, t.num()?, t.num()?);
-                        if parametric {
-                            for _ in 0..dim {
-                                t.num()?;
-                            }
-                        }
-                        raw.coords.insert(tag, [x, y]);
-                    }
-                }
-            }
-            "$Elements" => {
-                let mut t = Tokens {
-                    it: body.split_whitespace(),
-                    section: "Elements",
-                };
-                let n_blocks = t.count()?;
-                for _ in 0..3 {
-                    t.int()?;
-                }
-                for _ in 0..n_blocks {
-                    let dim = t.count()?;
-                    let entity = t.int()?;
-                    let etype = t.int()?;
-                    let nb = t.count()?;
-                    let (nn, order) = match etype {
-                        1 => (2, 1),
-                        8 => (3, 2),
-                        2 => (3, 1),
-                        9 => (6, 2),
-                        15 => (1, 0),
-                        other => {
-                            return Err(format!(
-                                "element type {other} is not supported: only 3- or 6-node triangles (2, 9), 2- or 3-node lines (1, 8) and points (15); mesh with triangles only (no Recombine, Mesh.SecondOrderIncomplete = 0)"
-                            ))
-                        }
-                    };
-                    let mut elements = Vec::with_capacity(nb);
-                    for _ in 0..nb {
-                        t.int()?;
-                        elements.push(
-                            (0..nn)
-                                .map(|_| t.count().map(|v| v as u64))
-                                .collect::<Result<Vec<_>, _>>()?,
-                        );
-                    }
-                    if nn > 1 {
-                        raw.blocks.push(Block {
-                            dim,
-                            entity,
-                            order,
-                            elements,
-                        });
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    if !seen_format {
-        return Err("no $MeshFormat section: not a Gmsh .msh file".into());
-    }
-    Ok(raw)
-}
-
-impl RawMsh {
-    fn group_names(&self, dim: usize, entity: i64) -> Vec<String> {
-        self.entity_phys
-            .get(&(dim, entity))
-            .map(|tags| {
-                tags.iter()
-                    .map(|t| {
-                        self.names
-                            .get(&(dim, t.abs()))
-                            .cloned()
-                            .unwrap_or_else(|| format!("physical_{}", t.abs()))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default()
-    }
-    fn coord(&self, tag: u64) -> Result<[f64; 2], String> {
-        self.coords
-            .get(&tag)
-            .copied()
-            .ok_or_else(|| format!("an element uses node {tag}, which $Nodes does not define"))
-    }
-}
-
-type Key = (u64, u64);
-fn key(a: u64, b: u64) -> Key {
-    (a.min(b), a.max(b))
-}
-
-/// One domain as a P2 [`TriMesh`] whose boundary parts come from `part_of`; returns the mesh and
-/// the file tag of every node.
-fn build_domain(
-    group: &str,
-    tris: &[[u64; 6]],
-    coords: &HashMap<u64, [f64; 2]>,
-    parts: Vec<String>,
-    part_of: &dyn Fn(Key, [f64; 2]) -> Result<usize, String>,
-) -> Result<(TriMesh, Vec<u64>), String> {
-    let mut vtags: Vec<u64> = tris.iter().flat_map(|t| t[..3].iter().copied()).collect();
-    vtags.sort_unstable();
-    vtags.dedup();
-    let mut etags: Vec<u64> = tris.iter().flat_map(|t| t[3..].iter().copied()).collect();
-    etags.sort_unstable();
-    etags.dedup();
-    let mut id: HashMap<u64, usize> = HashMap::with_capacity(vtags.len() + etags.len());
-    for (i, &t) in vtags.iter().enumerate() {
-        id.insert(t, i);
-    }
-    for &t in &etags {
-        if id.contains_key(&t) {
-            return Err(format!("group \"{group}\": node {t} is a corner of one triangle and an edge node of another; the mesh is not conforming"));
-        }
-        id.insert(t, id.len());
-    }
-    let tags: Vec<u64> = vtags.iter().chain(etags.iter()).copied().collect();
-    let nodes: Vec<[f64; 2]> = tags.iter().map(|t| coords[t]).collect();
-    let mut elements = Vec::with_capacity(tris.len());
-    for t in tris {
-        let el: [usize; 6] = std::array::from_fn(|i| id[&t[i]]);
-        let a = fem_kernel::quality::signed_area(&[nodes[el[0]], nodes[el[1]], nodes[el[2]]]);
-        if a == 0.0 || !a.is_finite() {
-            return Err(format!(
-                "group \"{group}\": triangle with nodes {:?} has zero area",
-                &t[..3]
-            ));
-        }
-        elements.push(if a > 0.0 {
-            el
-        } else {
-            [el[0], el[2], el[1], el[5], el[4], el[3]]
-        });
-    }
-    let mut mesh = TriMesh {
-        nodes,
-        n_vertices: vtags.len(),
-        elements,
-        boundary: Vec::new(),
-        parts,
-    };
-    let topo = fem_kernel::topology::Topology::new(&mesh)
-        .map_err(|e| format!("group \"{group}\": {e}"))?;
-    let mut boundary = Vec::new();
-    for edge in topo.boundary_edges() {
-        let (e, k) = edge.first;
-        let el = mesh.elements[e];
-        let (i0, i1) = EDGE_CORNERS[k];
-        let mid = mesh.nodes[el[3 + k]];
-        let part = part_of(key(tags[el[i0]], tags[el[i1]]), mid)?;
-        boundary.push(BoundaryEdge {
-            nodes: [el[i0], el[i1], el[3 + k]],
-            part,
-            element: e,
-            local_edge: k,
-        });
-    }
-    mesh.boundary = boundary;
-    mesh.validate()
-        .map_err(|e| format!("group \"{group}\": {e}"))?;
-    Ok((mesh, tags))
 }
 
 const WALL_NAMES: [&str; 6] = [
@@ -476,39 +176,39 @@ const WALL_NAMES: [&str; 6] = [
 
 /// Parses the text of a `.msh` 4.1 file holding a fluid and a particle (see the module docs).
 pub fn parse_channel_particle(text: &str) -> Result<FileMeshes, String> {
-    let mut raw = parse_raw(text)?;
+    let mut raw = MshFile::parse(text).map_err(msg)?;
     // --- triangles of the two surfaces, labelled lines ---
     let mut fluid_tris: Vec<Vec<u64>> = Vec::new();
     let mut particle_tris: Vec<Vec<u64>> = Vec::new();
     let mut orders = std::collections::BTreeSet::new();
-    let mut line_label: HashMap<Key, usize> = HashMap::new();
+    let mut line_label: HashMap<EdgeKey, usize> = HashMap::new();
     let mut first_interface_vertex: Option<u64> = None;
-    let mut present: Vec<String> = raw.names.values().cloned().collect();
+    let mut present: Vec<String> = raw.physical_names.values().cloned().collect();
     present.sort();
-    for b in &raw.blocks {
-        let names = raw.group_names(b.dim, b.entity);
-        if b.dim == 2 {
+    for b in &raw.element_blocks {
+        let names = raw.group_names(b.entity_dim, b.entity_tag);
+        if b.entity_dim == 2 && b.is_triangles() {
             let f = names.iter().any(|n| n == FLUID_GROUP);
             let p = names.iter().any(|n| n == PARTICLE_GROUP);
             if f && p {
-                return Err(format!("surface {} is in both physical groups \"{FLUID_GROUP}\" and \"{PARTICLE_GROUP}\"; put each surface in one", b.entity));
+                return Err(format!("surface {} is in both physical groups \"{FLUID_GROUP}\" and \"{PARTICLE_GROUP}\"; put each surface in one", b.entity_tag));
             }
             if !(f || p) {
-                tracing::warn!(entity = b.entity, groups = ?names, "mesh.file: triangles outside the groups fluid/particle are ignored");
+                tracing::warn!(entity = b.entity_tag, groups = ?names, "mesh.file: triangles outside the groups fluid/particle are ignored");
                 continue;
             }
-            orders.insert(b.order);
+            orders.insert(b.order());
             let list = if f {
                 &mut fluid_tris
             } else {
                 &mut particle_tris
             };
             list.extend(b.elements.iter().cloned());
-        } else if b.dim == 1 {
+        } else if b.entity_dim == 1 && b.is_lines() {
             for n in &names {
                 if let Some(label) = WALL_NAMES.iter().position(|w| w == n) {
                     for e in &b.elements {
-                        line_label.insert(key(e[0], e[1]), label);
+                        line_label.insert(edge_key(e[0], e[1]), label);
                         if label == 4 && first_interface_vertex.is_none() {
                             first_interface_vertex = Some(e[0]);
                         }
@@ -543,40 +243,18 @@ pub fn parse_channel_particle(text: &str) -> Result<FileMeshes, String> {
     }
     let file_order = orders.into_iter().next().unwrap_or(2);
     // --- P2 triangles (midpoints added for order 1, shared between the two surfaces) ---
-    let mut next_tag = raw.coords.keys().copied().max().unwrap_or(0) + 1;
-    let mut mids: HashMap<Key, u64> = HashMap::new();
-    let mut to_p2 = |list: &[Vec<u64>], raw: &mut RawMsh| -> Result<Vec<[u64; 6]>, String> {
-        let mut out = Vec::with_capacity(list.len());
-        for t in list {
-            for &n in t {
-                raw.coord(n)?;
-            }
-            if t.len() == 6 {
-                out.push([t[0], t[1], t[2], t[3], t[4], t[5]]);
-                continue;
-            }
-            let mut m = [0u64; 3];
-            for (k, &(i0, i1)) in EDGE_CORNERS.iter().enumerate() {
-                let kk = key(t[i0], t[i1]);
-                m[k] = *mids.entry(kk).or_insert_with(|| {
-                    let (a, b) = (raw.coords[&kk.0], raw.coords[&kk.1]);
-                    raw.coords
-                        .insert(next_tag, [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
-                    next_tag += 1;
-                    next_tag - 1
-                });
-            }
-            out.push([t[0], t[1], t[2], m[0], m[1], m[2]]);
-        }
-        Ok(out)
+    let mut to_p2 = |list: &[Vec<u64>]| -> Result<Vec<[u64; 6]>, String> {
+        list.iter()
+            .map(|t| raw.p2_triangle(t).map_err(msg))
+            .collect()
     };
-    let fluid_p2 = to_p2(&fluid_tris, &mut raw)?;
-    let particle_p2 = to_p2(&particle_tris, &mut raw)?;
+    let fluid_p2 = to_p2(&fluid_tris)?;
+    let particle_p2 = to_p2(&particle_tris)?;
     // --- channel box ---
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for t in &fluid_p2 {
         for n in t {
-            let p = raw.coords[n];
+            let p = raw.nodes[n];
             for c in 0..2 {
                 lo[c] = lo[c].min(p[c]);
                 hi[c] = hi[c].max(p[c]);
@@ -603,9 +281,9 @@ pub fn parse_channel_particle(text: &str) -> Result<FileMeshes, String> {
         3 => (p[1] - hi[1]).abs() <= tol,
         _ => true,
     };
-    let fluid_part_of = |k: Key, mid: [f64; 2]| -> Result<usize, String> {
+    let fluid_part_of = |k: EdgeKey, mid: [f64; 2]| -> Result<usize, MeshError> {
         let label = *line_label.get(&k).ok_or_else(|| {
-            format!("the fluid boundary edge at ({:.4e}, {:.4e}) m is in no 1-D physical group; put every fluid boundary curve in inlet, outlet, wall_bottom, wall_top (or walls) or interface", mid[0], mid[1])
+            MeshError::Gmsh(format!("the fluid boundary edge at ({:.4e}, {:.4e}) m is in no 1-D physical group; put every fluid boundary curve in inlet, outlet, wall_bottom, wall_top (or walls) or interface", mid[0], mid[1]))
         })?;
         let part = if label == 5 {
             if mid[1] < yc {
@@ -617,25 +295,27 @@ pub fn parse_channel_particle(text: &str) -> Result<FileMeshes, String> {
             label
         };
         if !side_ok(part, mid) {
-            return Err(format!("the \"{}\" edge at ({:.4e}, {:.4e}) m is not on the channel box's {} side [{:.4e}, {:.4e}] x [{:.4e}, {:.4e}] m; the channel must be a straight rectangle with the openings at x_min/x_max and the walls at y_min/y_max", WALL_NAMES[label], mid[0], mid[1], ["inlet (x_min)", "outlet (x_max)", "bottom (y_min)", "top (y_max)"][part], lo[0], hi[0], lo[1], hi[1]));
+            return Err(MeshError::Gmsh(format!("the \"{}\" edge at ({:.4e}, {:.4e}) m is not on the channel box's {} side [{:.4e}, {:.4e}] x [{:.4e}, {:.4e}] m; the channel must be a straight rectangle with the openings at x_min/x_max and the walls at y_min/y_max", WALL_NAMES[label], mid[0], mid[1], ["inlet (x_min)", "outlet (x_max)", "bottom (y_min)", "top (y_max)"][part], lo[0], hi[0], lo[1], hi[1])));
         }
         Ok(part)
     };
-    let (fluid, fluid_tags) = build_domain(
-        FLUID_GROUP,
-        &fluid_p2,
-        &raw.coords,
-        fluid_parts,
-        &fluid_part_of,
-    )?;
+    let (fluid, fluid_tags) = raw
+        .tri_mesh(
+            &format!("group \"{FLUID_GROUP}\""),
+            &fluid_p2,
+            fluid_parts,
+            &fluid_part_of,
+        )
+        .map_err(msg)?;
     // --- particle mesh ---
-    let (solid, solid_tags) = build_domain(
-        PARTICLE_GROUP,
-        &particle_p2,
-        &raw.coords,
-        vec!["interface".into()],
-        &|_, _| Ok(0),
-    )?;
+    let (solid, solid_tags) = raw
+        .tri_mesh(
+            &format!("group \"{PARTICLE_GROUP}\""),
+            &particle_p2,
+            vec!["interface".into()],
+            &|_, _| Ok(0),
+        )
+        .map_err(msg)?;
     for p in &solid.nodes {
         if !(p[0] > lo[0] + tol && p[0] < hi[0] - tol && p[1] > lo[1] + tol && p[1] < hi[1] - tol) {
             return Err(format!("the particle touches the channel wall or an opening at ({:.4e}, {:.4e}) m; the particle must lie strictly inside the channel with fluid all around it", p[0], p[1]));
@@ -766,7 +446,6 @@ pub fn write_channel_particle_with(
     m: &ChannelParticleMesh,
     share_interface_nodes: bool,
 ) -> Result<String, String> {
-    use std::fmt::Write;
     let solid = m
         .solid
         .as_ref()
@@ -783,55 +462,31 @@ pub fn write_channel_particle_with(
             solid_tag[si] = fi as u64 + 1;
         }
     }
-    let mut next = nf as u64 + 1;
-    for t in solid_tag.iter_mut().filter(|t| **t == 0) {
+    for (next, t) in (nf as u64 + 1..).zip(solid_tag.iter_mut().filter(|t| **t == 0)) {
         *t = next;
-        next += 1;
     }
-    let n_total = (next - 1) as usize;
     let wall_parts = ["inlet", "outlet", "wall_bottom", "wall_top"];
-    let mut s = String::new();
-    s += "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n";
-    let _ = writeln!(s, "$PhysicalNames\n7");
-    for (i, n) in wall_parts.iter().chain(["interface"].iter()).enumerate() {
-        let _ = writeln!(s, "1 {} \"{n}\"", i + 1);
+    let mut file = MshFile::default();
+    // 1-D groups 1..=5 (walls, interface) on curves 1..=5; surfaces 1 (fluid, group 6, bounded
+    // by all curves) and 2 (particle, group 7, bounded by the interface).
+    for (tag, name) in (1..).zip(wall_parts.iter().chain(&["interface"])) {
+        file.add_named_entity(1, tag, tag, name, vec![]);
     }
-    let _ = writeln!(
-        s,
-        "2 6 \"{FLUID_GROUP}\"\n2 7 \"{PARTICLE_GROUP}\"\n$EndPhysicalNames"
-    );
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &f.nodes {
-        for c in 0..2 {
-            lo[c] = lo[c].min(p[c]);
-            hi[c] = hi[c].max(p[c]);
-        }
-    }
-    let bbox = format!("{:e} {:e} 0 {:e} {:e} 0", lo[0], lo[1], hi[0], hi[1]);
-    let _ = writeln!(s, "$Entities\n0 5 2 0");
-    for i in 1..=5 {
-        let _ = writeln!(s, "{i} {bbox} 1 {i} 0");
-    }
-    let _ = writeln!(s, "1 {bbox} 1 6 5 1 2 3 4 5");
-    let _ = writeln!(s, "2 {bbox} 1 7 1 5\n$EndEntities");
-    // Nodes: one block on the fluid surface, tags ascending.
-    let mut coords = vec![[0.0; 2]; n_total];
-    coords[..nf].copy_from_slice(&f.nodes);
+    file.add_named_entity(2, 1, 6, FLUID_GROUP, vec![1, 2, 3, 4, 5]);
+    file.add_named_entity(2, 2, 7, PARTICLE_GROUP, vec![5]);
+    file.nodes = (1..).zip(f.nodes.iter().copied()).collect();
     for (si, &t) in solid_tag.iter().enumerate() {
         if t as usize > nf {
-            coords[t as usize - 1] = solid.nodes[si];
+            file.nodes.insert(t, solid.nodes[si]);
         }
     }
-    let _ = writeln!(s, "$Nodes\n1 {n_total} 1 {n_total}\n2 1 0 {n_total}");
-    for k in 1..=n_total {
-        let _ = writeln!(s, "{k}");
-    }
-    for p in &coords {
-        let _ = writeln!(s, "{:.17e} {:.17e} 0", p[0], p[1]);
-    }
-    s += "$EndNodes\n";
-    let mut blocks: Vec<(usize, usize, usize, Vec<Vec<u64>>)> = Vec::new();
-    for (i, name) in wall_parts.iter().enumerate() {
+    let block = |entity_dim, entity_tag, element_type, elements| ElementBlock {
+        entity_dim,
+        entity_tag,
+        element_type,
+        elements,
+    };
+    for (i, name) in (1..).zip(wall_parts) {
         let part = f
             .part_id(name)
             .ok_or_else(|| format!("write_channel_particle: fluid mesh has no part {name}"))?;
@@ -839,7 +494,7 @@ pub fn write_channel_particle_with(
             .part_edges(part)
             .map(|b| b.nodes.iter().map(|&n| n as u64 + 1).collect())
             .collect();
-        blocks.push((1, i + 1, 8, lines));
+        file.element_blocks.push(block(1, i, LINE_3, lines));
     }
     let fl = &im.fluid_nodes;
     let n = fl.len();
@@ -852,40 +507,20 @@ pub fn write_channel_particle_with(
             ]
         })
         .collect();
-    blocks.push((1, 5, 8, iface_lines));
-    blocks.push((
-        2,
-        1,
-        9,
-        f.elements
-            .iter()
-            .map(|el| el.iter().map(|&k| k as u64 + 1).collect())
-            .collect(),
-    ));
-    blocks.push((
-        2,
-        2,
-        9,
-        solid
-            .elements
-            .iter()
-            .map(|el| el.iter().map(|&k| solid_tag[k]).collect())
-            .collect(),
-    ));
-    let total: usize = blocks.iter().map(|b| b.3.len()).sum();
-    let _ = writeln!(s, "$Elements\n{} {total} 1 {total}", blocks.len());
-    let mut tag = 1;
-    for (dim, entity, etype, els) in &blocks {
-        let _ = writeln!(s, "{dim} {entity} {etype} {}", els.len());
-        for el in els {
-            let _ = write!(s, "{tag}");
-            for k in el {
-                let _ = write!(s, " {k}");
-            }
-            s.push('\n');
-            tag += 1;
-        }
-    }
-    s += "$EndElements\n";
-    Ok(s)
+    file.element_blocks.push(block(1, 5, LINE_3, iface_lines));
+    let fluid_triangles = f
+        .elements
+        .iter()
+        .map(|el| el.iter().map(|&k| k as u64 + 1).collect())
+        .collect();
+    file.element_blocks
+        .push(block(2, 1, TRIANGLE_6, fluid_triangles));
+    let particle_triangles = solid
+        .elements
+        .iter()
+        .map(|el| el.iter().map(|&k| solid_tag[k]).collect())
+        .collect();
+    file.element_blocks
+        .push(block(2, 2, TRIANGLE_6, particle_triangles));
+    Ok(file.to_msh_string())
 }
