@@ -485,8 +485,9 @@ impl HyperelasticSolid {
     }
 
     /// The element with the smallest exact `det J` of its deformed P2 map, relative to its
-    /// reference `det J` scale: `(element, min det J / (2 · |reference corner area|))` for the
-    /// displacement `u` (nondimensional). 1 for an undeformed straight element, ≤ 0 folded.
+    /// reference scale, and how many elements are folded: `(element, min det J / (2 ·
+    /// |reference corner area|), n_folded)` for the displacement `u` (nondimensional).
+    /// The relative value is 1 for an undeformed straight element, ≤ 0 folded.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as folded
     fn worst_deformed_element(&self, u: &[f64]) -> (usize, f64, usize) {
         let inv_l = 1.0 / self.length_scale;
