@@ -32,6 +32,12 @@
 //! FSI2/FSI3: fluid BDF2 on the moving mesh (ALE, mesh velocity BDF2 of the node positions),
 //! solid Newmark average acceleration (or generalised-α), implicit geometry coupling.
 //!
+//! Measured (2-core machine; details in `tests/tests/turek_hron.rs`): FSI1 at resolution 2.5
+//! (21.6k fluid nodes, 6 coupling iterations, 17 s): u(A) −0.04 % / −1.8 %, drag −0.015 %,
+//! lift +0.13 %. FSI3 at resolution 1.5, dt = 5 ms, to 5.5 s (45 min): u_y(A) = 1.63 ± 34.47
+//! mm at 5.41 Hz (paper 1.48 ± 34.38 at 5.3), drag 457.2 ± 25.7 N/m (457.3 ± 22.66), 7.6
+//! coupling iterations per window in the periodic state.
+//!
 //! Deviation from [`crate::fsi`]: the mesh motion here is the bare
 //! [`HarmonicExtension`] (every outer boundary node fixed, no window, no remeshing), as the
 //! benchmark asks, and the fluid's interface has the extra cylinder nodes.

@@ -181,7 +181,13 @@ fn flag_traction_mesh_study() {
 /// | lift (N/m) | 21.6 ± 164.4 at 5.36 Hz | 2.22 ± 149.78 at 5.3 Hz |
 ///
 /// The tolerances below are those of this coarse mesh (amplitude −3.8 %, frequency +1.1 %,
-/// mean drag −3.3 %), not the benchmark's precision.
+/// mean drag −3.3 %), not the benchmark's precision. At resolution 1.5 (9 087 fluid nodes,
+/// flag 30 × 4; `--end 5.5`, 45 min, periodic from t ≈ 4.5 s, 7.6 coupling iterations per
+/// window there, 4.7 over the run) the last three periods give u_y(A) = 1.63 ± 34.47 mm at
+/// 5.406 Hz, u_x(A) = −2.82 ± 2.61 mm at 10.81 Hz, drag 457.2 ± 25.7 N/m at 10.81 Hz, lift
+/// −3.4 ± 165.2 N/m at 5.40 Hz: the amplitude of u_y(A) within 0.3 % and the mean drag
+/// within 0.02 % of the paper, the frequency 2 % high (dt = 5 ms: 37 steps per period;
+/// BDF2/Newmark shift the period by O(dt²)), the force amplitudes 10–13 % high.
 #[test]
 #[ignore = "FSI3 to t = 6.5 s: about 30 minutes"]
 fn fsi3_periodic_oscillation_coarse() {
