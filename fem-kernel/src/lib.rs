@@ -5,8 +5,8 @@
 //! | [`mesh`] | [`mesh::TriMesh`]: P2 (6-node, isoparametric) triangles, vertex-first numbering, named boundary parts |
 //! | [`meshgen`] | mesh generation: channel ± particle (spade constrained Delaunay, P2 on-curve boundary, interface map, mirror symmetry, remeshing), general loops, structured meshes |
 //! | [`topology`] | edge table (unique edges with their elements), element neighbours, node → elements |
-//! | [`gmsh`] | ASCII Gmsh .msh 4.1 reader (6-node triangles, 3-node lines, physical names → parts) |
-//! | [`quality`] | element quality: min angle, signed area, min det J of the curved P2 map, [`quality::MeshQuality`] |
+//! | [`gmsh`] | ASCII Gmsh .msh 4.1: one parser ([`gmsh::MshFile`]: nodes, element blocks, entities, physical names), P2 [`mesh::TriMesh`] from order-1 or order-2 triangles, one writer |
+//! | [`quality`] | element quality: min angle, signed area, min det J of the curved P2 map and its guaranteed lower bound, repair of elements on curved boundaries, [`quality::MeshQuality`] |
 //! | [`norms`] | L2 / H1-seminorm errors of P2 scalar and vector fields, P1 (mean-free) L2 error, observed rates |
 //! | [`quadrature`] | triangle (Dunavant, to degree 8) and segment (Gauss–Legendre) rules |
 //! | [`element`] | P1/P2 bases, isoparametric map, per-element tabulation |
