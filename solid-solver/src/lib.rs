@@ -2,7 +2,7 @@
 //!
 //! | module | what it holds |
 //! |---|---|
-//! | [`material`] | constitutive laws at a quadrature point (`P`, `∂P/∂F`): neo-Hookean (incompressible / nearly incompressible), St. Venant–Kirchhoff, linear |
+//! | [`material`] | constitutive laws at a quadrature point (`P`, `∂P/∂F`): neo-Hookean (incompressible / Jacobian-penalty stabilised / nearly incompressible), St. Venant–Kirchhoff, linear |
 //! | [`hyperelastic`] | [`HyperelasticSolid`]: P2 (–P1 mixed) total-Lagrangian assembler, Newton + line search, Newmark / generalised-α, loads |
 //! | [`rigid`] | [`RigidBody`]: 3-DOF participant with the same interface |
 //! | [`participant`] | the [`SolidParticipant`] trait, [`InterfaceMotion`], [`SolidError`] |

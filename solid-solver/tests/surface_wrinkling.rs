@@ -10,6 +10,15 @@
 //! steps of λ; the surface amplitude (RMS deviation of the top nodes from the homogeneous
 //! map, both components) divided by its value at the first step measures how close the
 //! discrete system is to a bifurcation.
+//!
+//! Coupled consequence (issue 8, measured with a scene whose neo-Hookean law was swapped for
+//! `NeoHookeanStabilized`, 2-core machine): fig. 8a (20 kV/m, spacing 0.15 µm) stops at
+//! 1.45 ms unstabilised (the tip element folds: SolidError::Inverted), at 1.95 ms with
+//! κ_s = 4 G, and runs to 16 ms with κ_s = 10 G and 40 G (0 retried windows; bend 0.3914
+//! at 16 ms for both). Fig. 7b (default scene) with κ_s = 10 G / 40 G against the
+//! unstabilised run: bend at 32 ms 0.22498 / 0.22498 vs 0.22397 (+0.45 %, the same for both
+//! κ_s, so it is the removed element mode, not the penalty's stiffness), U_p +0.04 %;
+//! mean coupling iterations 2.8–2.9 instead of 5.1.
 
 use fem_kernel::meshgen::structured::rectangle;
 use solid_solver::*;
