@@ -45,19 +45,19 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
-fn perr(e: impl std::fmt::Display) -> ParticipantError {
+pub(crate) fn perr(e: impl std::fmt::Display) -> ParticipantError {
     ParticipantError(e.to_string())
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
+pub(crate) fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
     flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
 
-fn flat(v: &[[f64; 2]]) -> Vec<f64> {
+pub(crate) fn flat(v: &[[f64; 2]]) -> Vec<f64> {
     v.iter().flat_map(|p| [p[0], p[1]]).collect()
 }
 
@@ -187,7 +187,9 @@ pub struct SolidSide {
 }
 
 impl SolidSide {
-    fn new(
+    /// A solid side at rest (zero interface kinematics) around `model`, whose reference mesh
+    /// is `mesh` (m) and time integrator `integrator` (the same the model was built with).
+    pub fn new(
         model: Box<dyn SolidParticipant>,
         mesh: fem_kernel::mesh::TriMesh,
         integrator: TimeIntegration,

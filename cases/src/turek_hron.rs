@@ -47,10 +47,7 @@
 
 use crate::output;
 use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
-use coupler::{
-    ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind,
-    SolidParticipant as CouplerSolid,
-};
+use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind};
 use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
 use fluid_solver::{
     FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver,
@@ -60,30 +57,15 @@ use mesh_mover::{
     ExtensionBoundary, ExtensionParams, HarmonicExtension, MeshVelocityScheme, PositionHistory,
 };
 use solid_solver::{
-    HyperelasticSolid, MaterialModel, NewtonSettings, SolidConfig, SolidParticipant, Support,
-    TimeIntegration,
+    HyperelasticSolid, MaterialModel, NewtonSettings, SolidConfig, Support, TimeIntegration,
 };
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-fn perr(e: impl std::fmt::Display) -> ParticipantError {
-    ParticipantError(e.to_string())
-}
-
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
-    flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
-}
-
-fn flat(v: &[[f64; 2]]) -> Vec<f64> {
-    v.iter().flat_map(|p| [p[0], p[1]]).collect()
-}
+use crate::fsi::{flat, lock, pairs, perr, SharedSolid, SolidSide};
 
 /// Which benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -364,118 +346,6 @@ impl FluidParticipant for SharedTurekHronFluid {
     }
 }
 
-/// Solid side: the SVK flag and the interface kinematics of its accepted state (flat; m,
-/// m/s, m/s²) for the coupler's `interface_velocity` (same pattern as [`crate::fsi`]).
-pub struct TurekHronSolid {
-    /// The flag.
-    pub model: HyperelasticSolid,
-    integrator: TimeIntegration,
-    w_n: Vec<f64>,
-    v_n: Vec<f64>,
-    a_n: Vec<f64>,
-    last: Option<(f64, Vec<f64>, Vec<f64>)>,
-}
-
-impl TurekHronSolid {
-    fn beta_gamma(&self) -> Option<(f64, f64)> {
-        match self.integrator.coefficients() {
-            Ok(Some((_, _, beta, gamma))) => Some((beta, gamma)),
-            _ => None,
-        }
-    }
-
-    fn velocity_for(&self, dt: f64, w: &[f64]) -> Vec<f64> {
-        match self.beta_gamma() {
-            Some((b, g)) => (0..w.len())
-                .map(|i| {
-                    g / (b * dt) * (w[i] - self.w_n[i])
-                        + (1.0 - g / b) * self.v_n[i]
-                        + dt * (1.0 - g / (2.0 * b)) * self.a_n[i]
-                })
-                .collect(),
-            None => (0..w.len()).map(|i| (w[i] - self.w_n[i]) / dt).collect(),
-        }
-    }
-}
-
-/// Adapter: [`TurekHronSolid`] as the coupler's solid participant.
-pub struct SharedTurekHronSolid(pub Arc<Mutex<TurekHronSolid>>);
-
-impl CouplerSolid for SharedTurekHronSolid {
-    fn interface_len(&self) -> usize {
-        2 * lock(&self.0).model.interface_nodes().len()
-    }
-    fn reference_interface_coords(&self) -> Vec<f64> {
-        flat(&lock(&self.0).model.reference_interface_coords())
-    }
-    fn interface_velocity(
-        &self,
-        dt: f64,
-        interface_displacement: &[f64],
-    ) -> Result<Vec<f64>, ParticipantError> {
-        let s = lock(&self.0);
-        if interface_displacement.len() != s.w_n.len() {
-            return Err(perr(format!(
-                "interface_velocity: {} values, expected {}",
-                interface_displacement.len(),
-                s.w_n.len()
-            )));
-        }
-        Ok(s.velocity_for(dt, interface_displacement))
-    }
-    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
-        let mut s = lock(&self.0);
-        s.model.save_state();
-        s.last = None;
-        Ok(())
-    }
-    fn restore(&mut self) -> Result<(), ParticipantError> {
-        lock(&self.0).model.restore_state();
-        Ok(())
-    }
-    fn solve(
-        &mut self,
-        dt: f64,
-        interface_forces: &[f64],
-    ) -> Result<CouplerMotion, ParticipantError> {
-        let mut s = lock(&self.0);
-        let m = s
-            .model
-            .solve_step(dt, &pairs(interface_forces))
-            .map_err(|e| perr(format!("solid: {e}")))?;
-        let (w, v) = (flat(&m.displacement), flat(&m.velocity));
-        if let Some((b, g)) = s.beta_gamma() {
-            let c = dt * (1.0 - g / (2.0 * b));
-            if c.abs() > 1e-14 * dt {
-                for i in 0..w.len() {
-                    s.a_n[i] =
-                        (v[i] - g / (b * dt) * (w[i] - s.w_n[i]) - (1.0 - g / b) * s.v_n[i]) / c;
-                }
-            }
-        }
-        s.last = Some((dt, w.clone(), v.clone()));
-        Ok(CouplerMotion {
-            displacement: w,
-            velocity: v,
-        })
-    }
-    fn accept_window(&mut self) -> Result<(), ParticipantError> {
-        let mut s = lock(&self.0);
-        s.model.accept_step();
-        if let Some((dt, w, v)) = s.last.take() {
-            if let Some((b, _)) = s.beta_gamma() {
-                for i in 0..w.len() {
-                    s.a_n[i] = (w[i] - s.w_n[i] - dt * s.v_n[i]) / (b * dt * dt)
-                        - (1.0 / (2.0 * b) - 1.0) * s.a_n[i];
-                }
-            }
-            s.w_n = w;
-            s.v_n = v;
-        }
-        Ok(())
-    }
-}
-
 /// One sample of a run (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TurekHronSample {
@@ -501,7 +371,7 @@ pub struct TurekHronRun {
     /// Fluid side.
     pub fluid: Arc<Mutex<TurekHronFluid>>,
     /// Solid side.
-    pub solid: Arc<Mutex<TurekHronSolid>>,
+    pub solid: Arc<Mutex<SolidSide>>,
     /// The coupler.
     pub coupler: Coupler,
     /// Meshes and maps.
@@ -638,15 +508,11 @@ impl TurekHronRun {
             config,
         )
         .map_err(|e| format!("solid: {e}"))?;
-        let n_if = 2 * mesh.interface.solid_nodes.len();
-        let solid = Arc::new(Mutex::new(TurekHronSolid {
-            model,
+        let solid = Arc::new(Mutex::new(SolidSide::new(
+            Box::new(model),
+            mesh.solid.clone(),
             integrator,
-            w_n: vec![0.0; n_if],
-            v_n: vec![0.0; n_if],
-            a_n: vec![0.0; n_if],
-            last: None,
-        }));
+        )));
         // Coupler.
         let config = CouplingConfig {
             scheme: SchemeKind::SerialImplicit,
@@ -679,8 +545,7 @@ impl TurekHronRun {
         };
         let fl =
             coupler::transport::ParticipantLink::spawn_fluid(SharedTurekHronFluid(fluid.clone()));
-        let sl =
-            coupler::transport::ParticipantLink::spawn_solid(SharedTurekHronSolid(solid.clone()));
+        let sl = coupler::transport::ParticipantLink::spawn_solid(SharedSolid(solid.clone()));
         let coupler = Coupler::new(config, fl, sl, Box::new(IqnIls::new(acc)))
             .map_err(|e| format!("coupler: {e}"))?;
         Ok(TurekHronRun {
