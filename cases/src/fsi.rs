@@ -473,6 +473,10 @@ fn solid_config(scene: &Scene) -> SolidConfig {
                 bulk_modulus: s.bulk_modulus.unwrap_or(0.0),
             }
         }
+        SolidModel::NeoHookeanStabilized => MaterialModel::NeoHookeanStabilized {
+            shear_modulus: g,
+            jacobian_penalty: s.jacobian_penalty.unwrap_or(10.0 * g),
+        },
         SolidModel::Svk => MaterialModel::StVenantKirchhoff {
             shear_modulus: g,
             poisson_ratio: s.poisson_ratio.unwrap_or(0.0),

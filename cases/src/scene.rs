@@ -133,6 +133,13 @@ pub enum SolidModel {
     NeoHookean,
     /// Nearly incompressible neo-Hookean with bulk modulus κ.
     NeoHookeanNearlyIncompressible,
+    /// Incompressible neo-Hookean (mixed u–p) plus a pointwise penalty κ_s/2 (J − 1)², κ_s =
+    /// `jacobian_penalty`. The penalty vanishes wherever J = 1, so the physics is the
+    /// neo-Hookean's; it removes the P2/P1 element mode (J oscillating inside elements while
+    /// its element mean stays 1) that folds the capsule tip at 0.15 µm spacing in the 20–30 kV/m
+    /// scenes (`solid-solver/tests/surface_wrinkling.rs`: sawtooth at stretch 0.63 on every
+    /// mesh without it, Biot's 0.544 with it). Fig. 7b: bend +0.45 %, U_p +0.04 % at 32 ms.
+    NeoHookeanStabilized,
     /// Compressible St. Venant–Kirchhoff (G, ν).
     Svk,
     /// Linear elasticity (G, ν).
@@ -146,6 +153,7 @@ impl SolidModel {
         match self {
             SolidModel::NeoHookean => "neo_hookean",
             SolidModel::NeoHookeanNearlyIncompressible => "neo_hookean_nearly_incompressible",
+            SolidModel::NeoHookeanStabilized => "neo_hookean_stabilized",
             SolidModel::Svk => "svk",
             SolidModel::Linear => "linear",
             SolidModel::Rigid => "rigid",
@@ -178,6 +186,10 @@ pub struct Solid {
     /// Bulk modulus κ, Pa (nearly incompressible neo-Hookean).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bulk_modulus: Option<f64>,
+    /// Jacobian penalty κ_s, Pa (neo_hookean_stabilized only; default 10 G0, which removes
+    /// the element mode with the same result as 40 G0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jacobian_penalty: Option<f64>,
     /// Poisson ratio ν (SVK, linear), dimensionless, in (−1, 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poisson_ratio: Option<f64>,
@@ -995,6 +1007,13 @@ impl Scene {
                 }
                 _ => {}
             },
+            SolidModel::NeoHookeanStabilized => match s.jacobian_penalty {
+                Some(k) if !positive(k) => bad!(
+                    "solid.jacobian_penalty",
+                    format!("= {k} must be > 0 (Pa); 10 G0 is the measured choice")
+                ),
+                _ => {}
+            },
             SolidModel::Svk | SolidModel::Linear => match s.poisson_ratio {
                 None => bad!(
                     "solid.poisson_ratio",
@@ -1016,6 +1035,15 @@ impl Scene {
                 "solid.bulk_modulus",
                 format!(
                     "is not used by solid.model = \"{}\"; remove it",
+                    s.model.name()
+                )
+            );
+        }
+        if s.jacobian_penalty.is_some() && s.model != SolidModel::NeoHookeanStabilized {
+            bad!(
+                "solid.jacobian_penalty",
+                format!(
+                    "is not used by solid.model = \"{}\" (neo_hookean_stabilized only); remove it",
                     s.model.name()
                 )
             );
