@@ -47,8 +47,8 @@ pub use channel::{
     FLUID_PARTS,
 };
 pub use error::MeshError;
-pub use turek_hron::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
 pub use planar::{
     mesh_planar_domain, DiscreteLoop, PlanarDomain, PlanarMesh, RefineOptions, SizeField,
     UniformSize,
 };
+pub use turek_hron::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
