@@ -11,28 +11,11 @@
 //! capsule symmetric. And it must actually save factorisations: after the first
 //! window, a re-solve with a 1 % different load needs no new factorisation.
 
-use fem_kernel::meshgen::channel::{
-    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
-};
 use solid_solver::*;
 
 #[test]
 fn chord_steps_across_coupling_iterations_keep_momentum_and_save_factorisations() {
-    let m = mesh_channel_with_particle(
-        &ChannelSpec::centred(100e-6, 50e-6),
-        Some(&ParticleSpec {
-            shape: ParticleShape::Capsule {
-                length: 12e-6,
-                radius: 1e-6,
-            },
-            centre: [-20e-6, 0.0],
-            angle: std::f64::consts::FRAC_PI_2,
-        }),
-        &MeshSizing::from_resolution(3.0, 1e-6),
-        false,
-    )
-    .unwrap();
-    let (mesh, iface) = (m.solid.unwrap(), m.interface.solid_nodes);
+    let (mesh, iface) = solid_solver::bench::seed_capsule_mesh(3.0).unwrap();
     let cfg = SolidConfig::free_particle(
         MaterialModel::NeoHookean {
             shear_modulus: 25.0,

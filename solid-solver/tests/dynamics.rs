@@ -12,9 +12,6 @@
 //!   exactly, and internal forces of a deformable body cancel in the resultant,
 //!   so the area-averaged velocity is `F t / M` for rigid and deformable models.
 
-use fem_kernel::meshgen::channel::{
-    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
-};
 use fem_kernel::meshgen::structured::rectangle;
 use solid_solver::*;
 
@@ -87,21 +84,7 @@ fn undamped_newmark_conserves_energy_over_ten_periods() {
 }
 
 fn seed_capsule(resolution: f64) -> (fem_kernel::mesh::TriMesh, Vec<usize>) {
-    let m = mesh_channel_with_particle(
-        &ChannelSpec::centred(100e-6, 50e-6),
-        Some(&ParticleSpec {
-            shape: ParticleShape::Capsule {
-                length: 12e-6,
-                radius: 1e-6,
-            },
-            centre: [-20e-6, 0.0],
-            angle: std::f64::consts::FRAC_PI_2,
-        }),
-        &MeshSizing::from_resolution(resolution, 1e-6),
-        false,
-    )
-    .unwrap();
-    (m.solid.unwrap(), m.interface.solid_nodes)
+    solid_solver::bench::seed_capsule_mesh(resolution).unwrap()
 }
 
 /// Nodal forces summing to `total`: distributed over the interface like a uniform

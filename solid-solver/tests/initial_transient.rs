@@ -13,27 +13,10 @@
 //! (ρ∞ = 0.5), against the rigid velocity F dt/m = 4.3e-4 m/s; with a₀ = 0 instead
 //! (experiment), ρ∞ = 0.5 gives 2.7e-4 m/s (11× less) but the mean velocity lags by half a
 //! step (3.6e-4 instead of 4.3e-4).
-use fem_kernel::meshgen::channel::{
-    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
-};
 use solid_solver::*;
 
 fn seed_capsule(resolution: f64) -> (fem_kernel::mesh::TriMesh, Vec<usize>) {
-    let m = mesh_channel_with_particle(
-        &ChannelSpec::centred(100e-6, 50e-6),
-        Some(&ParticleSpec {
-            shape: ParticleShape::Capsule {
-                length: 12e-6,
-                radius: 1e-6,
-            },
-            centre: [-20e-6, 0.0],
-            angle: std::f64::consts::FRAC_PI_2,
-        }),
-        &MeshSizing::from_resolution(resolution, 1e-6),
-        false,
-    )
-    .unwrap();
-    (m.solid.unwrap(), m.interface.solid_nodes)
+    solid_solver::bench::seed_capsule_mesh(resolution).unwrap()
 }
 
 #[test]

@@ -11,27 +11,10 @@
 //! Seed capsule (12 µm × 2 µm, G0 = 25 Pa, ρ = 1000 kg/m³), α₀ = μ/a = 1000 Pa s/m lumped
 //! over the interface nodes, dt = 2e-4 s, a net force plus a bending load.
 
-use fem_kernel::meshgen::channel::{
-    mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
-};
 use solid_solver::*;
 
 fn capsule() -> (fem_kernel::mesh::TriMesh, Vec<usize>) {
-    let m = mesh_channel_with_particle(
-        &ChannelSpec::centred(100e-6, 50e-6),
-        Some(&ParticleSpec {
-            shape: ParticleShape::Capsule {
-                length: 12e-6,
-                radius: 1e-6,
-            },
-            centre: [-20e-6, 0.0],
-            angle: std::f64::consts::FRAC_PI_2,
-        }),
-        &MeshSizing::from_resolution(3.0, 1e-6),
-        false,
-    )
-    .unwrap();
-    (m.solid.unwrap(), m.interface.solid_nodes)
+    solid_solver::bench::seed_capsule_mesh(3.0).unwrap()
 }
 
 /// α₀ × half the distance to each neighbour (closed boundary), both components.
