@@ -477,22 +477,28 @@ impl SparseSolver {
         }
     }
 
+    /// The system size, after checking that factors exist and `rhs_len` matches it.
+    fn ready_for(&self, rhs_len: usize) -> Result<usize, LinearSolveError> {
+        if !self.factorized {
+            return Err(LinearSolveError::NotFactorized);
+        }
+        let n = self.pattern.as_ref().map_or(0, |p| p.n());
+        if rhs_len != n {
+            return Err(LinearSolveError::Dimension {
+                expected: n,
+                got: rhs_len,
+            });
+        }
+        Ok(n)
+    }
+
     /// One solve with the current factors and no iterative refinement, accuracy check or
     /// timing report: for callers that correct the solution themselves (chord / modified
     /// Newton steps, whose outer residual check accepts or rejects the step). For the
     /// signed LDLᵀ the result carries the regularisation error (backward error ~δ = 1e-10
     /// relative on Taylor–Hood Stokes). `rhs` is overwritten by the solution.
     pub fn solve_in_place_unrefined(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolveError> {
-        if !self.factorized {
-            return Err(LinearSolveError::NotFactorized);
-        }
-        let n = self.pattern.as_ref().map_or(0, |p| p.n());
-        if rhs.len() != n {
-            return Err(LinearSolveError::Dimension {
-                expected: n,
-                got: rhs.len(),
-            });
-        }
+        self.ready_for(rhs.len())?;
         let t = Instant::now();
         self.raw_solve(rhs);
         self.timings.solve += t.elapsed().as_secs_f64();
@@ -889,16 +895,7 @@ impl LinearSolver for SparseSolver {
     }
 
     fn solve_in_place(&mut self, a: &CscMatrix, rhs: &mut [f64]) -> Result<(), LinearSolveError> {
-        if !self.factorized {
-            return Err(LinearSolveError::NotFactorized);
-        }
-        let n = self.pattern.as_ref().map_or(0, |p| p.n());
-        if rhs.len() != n {
-            return Err(LinearSolveError::Dimension {
-                expected: n,
-                got: rhs.len(),
-            });
-        }
+        let n = self.ready_for(rhs.len())?;
         if a.n() != n {
             return Err(LinearSolveError::Dimension {
                 expected: n,
