@@ -33,6 +33,7 @@ use coupler::{
     ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind,
     SolidParticipant as CouplerSolid,
 };
+use fem_kernel::mesh::displaced;
 use fem_kernel::meshgen::{self, ChannelSpec, MeshSizing, ParticleSpec};
 use fluid_solver::{
     ElectricBoundaryConditions, FlowBoundaryConditions, FluidBoundaryKind, FluidEffects,
@@ -73,12 +74,7 @@ pub struct FluidSide {
 
 impl FluidSide {
     fn move_to(&mut self, dt: f64, displacement: &[f64]) -> Result<bool, ParticipantError> {
-        let pos: Vec<[f64; 2]> = self
-            .reference_interface
-            .iter()
-            .zip(pairs(displacement))
-            .map(|(x, d)| [x[0] + d[0], x[1] + d[1]])
-            .collect();
+        let pos = displaced(&self.reference_interface, &pairs(displacement));
         let upd = self
             .motion
             .update(&pos, dt)

@@ -134,13 +134,7 @@ impl WatchedStepper {
             if rel.is_finite() {
                 r.max_relative_area_change = r.max_relative_area_change.max(rel);
             }
-            let coords: Vec<[f64; 2]> = s
-                .mesh
-                .nodes
-                .iter()
-                .zip(&d)
-                .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
-                .collect();
+            let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &d);
             let q = fem_kernel::quality::mesh_quality_at(&s.mesh, &coords);
             r.min_solid_relative_det_j = r.min_solid_relative_det_j.min(q.min_relative_det_j);
         }

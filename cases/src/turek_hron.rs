@@ -48,6 +48,7 @@
 use crate::output;
 use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
 use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind};
+use fem_kernel::mesh::displaced;
 use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
 use fluid_solver::{
     FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver,
@@ -261,12 +262,7 @@ impl TurekHronFluid {
         self.extension
             .extend(&d, &mut self.displacement_buffer)
             .map_err(|e| perr(format!("mesh motion: {e}")))?;
-        let coords: Vec<[f64; 2]> = self
-            .reference_coords
-            .iter()
-            .zip(&self.displacement_buffer)
-            .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
-            .collect();
+        let coords = displaced(&self.reference_coords, &self.displacement_buffer);
         let mut w = vec![[0.0; 2]; coords.len()];
         if !self.steady {
             self.history

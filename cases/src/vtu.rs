@@ -56,13 +56,7 @@ pub fn write_frames(stepper: &FsiStepper, dir: &Path, index: usize) -> Result<Fr
             .lock()
             .unwrap_or_else(|p| p.into_inner());
         let d = s.model.displacement();
-        let coords: Vec<[f64; 2]> = s
-            .mesh
-            .nodes
-            .iter()
-            .zip(&d)
-            .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
-            .collect();
+        let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &d);
         let mut data = vec![PointData::Vector {
             name: "displacement_m",
             values: &d,

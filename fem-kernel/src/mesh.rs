@@ -73,6 +73,17 @@ pub struct TriMesh {
     pub parts: Vec<String>,
 }
 
+/// Current positions `reference + displacement` (m), point by point: the deformed nodes of a
+/// mesh, or moved interface points. The two slices have the same length.
+pub fn displaced(reference: &[[f64; 2]], displacement: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    debug_assert_eq!(reference.len(), displacement.len());
+    reference
+        .iter()
+        .zip(displacement)
+        .map(|(x, u)| [x[0] + u[0], x[1] + u[1]])
+        .collect()
+}
+
 impl TriMesh {
     /// Number of nodes (P2 dofs per scalar field).
     pub fn n_nodes(&self) -> usize {

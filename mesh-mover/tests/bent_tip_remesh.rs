@@ -363,13 +363,7 @@ fn moved_mesh_inverted_by_a_wrinkle_is_untangled_in_place() {
             .collect();
         let mut d = vec![[0.0; 2]; m.fluid.nodes.len()];
         ext.extend(&d_iface, &mut d).unwrap();
-        let moved: Vec<[f64; 2]> = m
-            .fluid
-            .nodes
-            .iter()
-            .zip(&d)
-            .map(|(p, u)| [p[0] + u[0], p[1] + u[1]])
-            .collect();
+        let moved = fem_kernel::mesh::displaced(&m.fluid.nodes, &d);
         let q = fem_kernel::quality::mesh_quality_at(&m.fluid, &moved);
         eprintln!(
             "harmonic extension alone: {} inverted, min rel det J {:.3}",
