@@ -247,20 +247,13 @@ pub fn flow_field_picture(
     c.fill_polygon(&pp, GREY);
     c.polygon_outline(&pp, 1.5, BLACK);
     ax.draw(&mut c, "x (um)", "y (um)", title);
-    // Colour bar.
-    let (bx, by, bh) = (
-        ax.px[2] as i64 + 8,
-        ax.px[1] as i64,
-        (ax.px[3] - ax.px[1]) as i64,
+    colour_bar(
+        &mut c,
+        &ax,
+        &map,
+        &format!("{:.2e}", scale),
+        (-10, &format!("{:.2e}", -scale)),
     );
-    if bx + 14 < c.width as i64 {
-        for k in 0..bh {
-            let s = 1.0 - k as f64 / bh.max(1) as f64;
-            c.rect(bx, by + k, bx + 12, by + k + 1, map.at(s));
-        }
-        c.text(bx - 10, by - 12, &format!("{:.2e}", scale), 1, BLACK);
-        c.text(bx - 10, by + bh + 4, &format!("{:.2e}", -scale), 1, BLACK);
-    }
     c.text(
         ax.px[0] as i64,
         c.height as i64 - 14,
@@ -272,6 +265,25 @@ pub fn flow_field_picture(
 }
 
 /// Convenience: the default colour map for u_x.
+/// A vertical colour bar right of the axes (skipped when the canvas has no room): `map` from
+/// 1 at the top to 0 at the bottom, `top` written above it, `bottom.1` below it shifted by
+/// `bottom.0` px.
+fn colour_bar(c: &mut Canvas, ax: &Axes, map: &ColourMap, top: &str, bottom: (i64, &str)) {
+    let (bx, by, bh) = (
+        ax.px[2] as i64 + 8,
+        ax.px[1] as i64,
+        (ax.px[3] - ax.px[1]) as i64,
+    );
+    if bx + 14 < c.width as i64 {
+        for k in 0..bh {
+            let s = 1.0 - k as f64 / bh.max(1) as f64;
+            c.rect(bx, by + k, bx + 12, by + k + 1, map.at(s));
+        }
+        c.text(bx - 10, by - 12, top, 1, BLACK);
+        c.text(bx + bottom.0, by + bh + 4, bottom.1, 1, BLACK);
+    }
+}
+
 pub fn default_flow_map() -> ColourMap {
     COOLWARM
 }
@@ -393,19 +405,7 @@ pub fn scalar_field_picture(
         }
     }
     ax.draw(&mut c, "x (um)", "y (um)", title);
-    let (bx, by, bh) = (
-        ax.px[2] as i64 + 8,
-        ax.px[1] as i64,
-        (ax.px[3] - ax.px[1]) as i64,
-    );
-    if bx + 14 < c.width as i64 {
-        for k in 0..bh {
-            let s = 1.0 - k as f64 / bh.max(1) as f64;
-            c.rect(bx, by + k, bx + 12, by + k + 1, map.at(s));
-        }
-        c.text(bx - 10, by - 12, &format!("{:.2e}", scale), 1, BLACK);
-        c.text(bx, by + bh + 4, "0", 1, BLACK);
-    }
+    colour_bar(&mut c, &ax, &map, &format!("{:.2e}", scale), (0, "0"));
     c.text(ax.px[0] as i64, c.height as i64 - 14, caption, 1, BLACK);
     c.save_png(path)
 }
