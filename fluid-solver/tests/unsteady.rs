@@ -12,9 +12,18 @@ use std::f64::consts::PI;
 use fem_kernel::meshgen::structured::rectangle;
 use fluid_solver::*;
 
-fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool, convection: bool) -> f64 {
+/// The 0.5 × 1 channel (`nx` × `ny` cells) with the seed's part names, unit density and
+/// viscosity, walls and openings as in the seed channel (no particle).
+fn unit_channel(
+    nx: usize,
+    ny: usize,
+) -> (
+    fem_kernel::mesh::TriMesh,
+    FluidParams,
+    FlowBoundaryConditions,
+) {
     let mesh = common::rename_parts(
-        rectangle([0.0, 0.0], 0.5, 1.0, 4, 16).unwrap(),
+        rectangle([0.0, 0.0], 0.5, 1.0, nx, ny).unwrap(),
         [
             ("left", "inlet"),
             ("right", "outlet"),
@@ -33,6 +42,11 @@ fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool, convectio
     };
     let mut bc = FlowBoundaryConditions::seed_channel();
     bc.parts.retain(|(n, _)| n != "interface");
+    (mesh, params, bc)
+}
+
+fn error_at_end(scheme: TimeScheme, dt: f64, t_end: f64, moving: bool, convection: bool) -> f64 {
+    let (mesh, params, bc) = unit_channel(4, 16);
     let options = FluidSolverOptions {
         time_scheme: scheme,
         ..Default::default()
@@ -127,26 +141,7 @@ fn orders(moving: bool, convection: bool) {
 /// of the mesh mover with an identity transfer).
 #[test]
 fn replace_mesh_with_transferred_history_continues_bdf2() {
-    let mesh = common::rename_parts(
-        rectangle([0.0, 0.0], 0.5, 1.0, 3, 8).unwrap(),
-        [
-            ("left", "inlet"),
-            ("right", "outlet"),
-            ("bottom", "wall_bottom"),
-            ("top", "wall_top"),
-        ],
-    );
-    let params = FluidParams {
-        density: 1.0,
-        viscosity: 1.0,
-        permittivity: 0.0,
-        zeta_particle: 0.0,
-        zeta_wall: 0.0,
-        length_scale: 1.0,
-        velocity_scale: 1.0,
-    };
-    let mut bc = FlowBoundaryConditions::seed_channel();
-    bc.parts.retain(|(n, _)| n != "interface");
+    let (mesh, params, bc) = unit_channel(3, 8);
     let effects = FluidEffects {
         fluid_inertia: true,
         ..Default::default()
