@@ -17,6 +17,21 @@
 //!   combination, `sim` simulated seconds (at most `max_windows` windows, default 20) each,
 //!   as a markdown table. Constant relaxation and Aitken's first factor are 0.5 here;
 //!   IQN-ILS is the scene's (what `cases::fsi::acceleration` builds).
+//!
+//! What this probe measured for the unlearned IQN-ILS step
+//! (`cases::fsi::iqn_ils_unlearned_relaxation`), with the deformation modes'
+//! Dirichlet–Neumann gain μ/(G0·dt):
+//! - Dirichlet–Neumann, fig. 7b (1e-3/(25 · 2e-4) = 0.2): only the rigid modes (gain ≈ dt·ξ/M,
+//!   ~40) need a small factor; deformation 0.5, rigid modes 0.05 took 9.1 coupling iterations
+//!   per window instead of 18.3 (coupler README). At small dt the deformation gain is large
+//!   (≈ 40 at dt = 1 µs) and 0.5 fails there: 0.1.
+//! - Robin–Neumann (gain 1 − R/α₀ ∈ [−0.1, 0.75] on the rigid and long-wave modes of the seed
+//!   capsule, no rigid-mode split): fig. 7b at dt = 2e-4 s (gain 0.2) 0.5 took 9, 7, 7, 7, 6,
+//!   ... 3 iterations in windows 0, 1, ... 19; G0 = 12.5 Pa at 30 kV/m, dt = 6.25e-5 s
+//!   (gain 1.3) 0.5 ran 40 windows at 12.3 per window where 0.1 failed in window 30 (0.39
+//!   failed in window 23: this hard case is sensitive); at dt = 1e-5 s (gain 4) the short
+//!   bending modes, whose resistance μk exceeds α₀, have RN gains ≈ −2μ/(G0·dt) as in DN: 0.5
+//!   took 37, 24, 19, ... and 0.1 took 29, 17, 10, ...
 
 use cases::scene::Scene;
 use std::io::Write;
@@ -111,16 +126,13 @@ fn study_run(scene: &Scene, acc: &str, windows: usize) -> StudyCell {
         s.coupling.time_windows_reused = 0;
     }
     let mut built = cases::fsi::build(&s).expect("build");
-    let relaxed: Option<Box<dyn coupler::Acceleration>> = match acc {
-        "constant" => Some(Box::new(coupler::acceleration::ConstantRelaxation::new(
-            0.5,
-        ))),
-        "aitken" => Some(Box::new(coupler::acceleration::Aitken::new(
-            coupler::acceleration::AitkenConfig {
-                initial_relaxation: 0.5,
-                ..Default::default()
-            },
-        ))),
+    // Constant relaxation and Aitken start at 0.5; the other kinds are the scene's.
+    let relaxed = match acc {
+        "constant" | "aitken" => acc.parse::<coupler::AccelerationKind>().ok().map(|k| {
+            k.defaults()
+                .with_initial_relaxation(0.5)
+                .build(built.coupler.reference_coords().to_vec())
+        }),
         _ => None,
     };
     if let Some(a) = relaxed {
@@ -279,10 +291,11 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
+    let reference = built.coupler.reference_coords().to_vec();
     if let Some(c) = imvj {
         built
             .coupler
-            .replace_acceleration(Box::new(coupler::acceleration::IqnImvj::new(c)));
+            .replace_acceleration(coupler::AccelerationChoice::IqnImvj(c).build(reference));
     } else if args.iter().any(|a| {
         a.contains("omega")
             || a.starts_with("kappa")
@@ -293,7 +306,7 @@ fn main() {
         println!("acceleration: {ils:?}");
         built
             .coupler
-            .replace_acceleration(Box::new(coupler::acceleration::IqnIls::new(ils)));
+            .replace_acceleration(coupler::AccelerationChoice::IqnIls(ils).build(reference));
     }
     println!(
         "build {:.2} s: fluid nodes {}, solid nodes {}, interface nodes {}",

@@ -16,8 +16,9 @@
 //! same scene files into the same folders and collect them with the same code, so the tables
 //! are the same files. Member status comes from [`crate::members::member_status`].
 
+use crate::error::CommandError;
 use crate::members::{member_status, Evidence, MemberState, MemberStatus};
-use crate::output::{atomic_write, FolderMode, CHECKPOINT_FILE};
+use crate::output::{atomic_write, FolderMode, CHECKPOINT_FILE, RUN_SUMMARY_FILE};
 use crate::runner::{RunError, RunOptions};
 use crate::scene::Scene;
 use crate::slurm::{self, SlurmOptions, LOG_DIR, SCRIPT_FILE};
@@ -286,20 +287,24 @@ fn portable(scene: &Scene) -> Scene {
     s
 }
 
-/// Writes and runs (local) or submits (slurm) a batch; returns the exit code. `members` are
-/// (folder name, scene) in order; `manifest.members` is filled in here. `force`: an existing
-/// batch folder may be cleared.
+/// What writes a command's tables from its members as they are (`sweep::finish_batch`,
+/// `figures::finish_batch`, `study::finish_batch`): the batch runs members, the command that
+/// started it knows its tables.
+pub type WriteTables =
+    fn(dir: &Path, m: &Manifest, scenes: &[Scene], st: &[MemberStatus]) -> Result<(), String>;
+
+/// Writes and runs (local) or submits (slurm) a batch, then (local) writes its tables with
+/// `tables`. `members` are (folder name, scene) in order; `manifest.members` is filled in here.
+/// `force`: an existing batch folder may be cleared.
 pub fn start(
     mut manifest: Manifest,
     members: &[(String, Scene)],
     out: &Path,
     force: bool,
     eng: &EngineOptions,
-) -> i32 {
-    let input = |m: String| {
-        eprintln!("error: {m}");
-        crate::cli::EXIT_INPUT
-    };
+    tables: WriteTables,
+) -> Result<(), CommandError> {
+    let input = |m: String| Err(CommandError::input(m));
     let kind = manifest.kind;
     if let Err(e) = eng.check() {
         return input(e);
@@ -367,8 +372,7 @@ pub fn start(
         Ok(s) => s,
         Err(e) => {
             let _ = std::fs::remove_dir_all(out);
-            eprintln!("error: {e}");
-            return crate::cli::EXIT_FAILED;
+            return Err(CommandError::Failed(e));
         }
     };
     let names = manifest.members.clone();
@@ -384,7 +388,7 @@ pub fn start(
             let all: Vec<usize> = (0..names.len()).collect();
             run_local(&abs, &names, &scenes, &all, eng.jobs, eng.quiet);
             let statuses = statuses(&abs, &manifest);
-            finish(&abs, &manifest, &scenes, &statuses)
+            finish(&abs, &manifest, &scenes, &statuses, tables)
         }
         Engine::Slurm => {
             let script = abs.join(SCRIPT_FILE);
@@ -396,7 +400,7 @@ pub fn start(
                     script.display(),
                     abs.display()
                 );
-                return 0;
+                return Ok(());
             }
             match slurm::submit(&script, None) {
                 Ok(job) => {
@@ -418,7 +422,7 @@ pub fn start(
                         "watch it with `squeue -j {job}`; when it is done, `ekfsi collect {}` writes the tables (`--retry-failed` resubmits failed members)",
                         abs.display()
                     );
-                    0
+                    Ok(())
                 }
                 Err(e) => {
                     let _ = std::fs::remove_dir_all(&abs);
@@ -509,7 +513,7 @@ pub fn statuses(dir: &Path, m: &Manifest) -> Vec<MemberStatus> {
         let unknown = m
             .members
             .iter()
-            .any(|n| !dir.join(n).join(crate::members::RUN_SUMMARY_FILE).exists());
+            .any(|n| !dir.join(n).join(RUN_SUMMARY_FILE).exists());
         let ended = if unknown {
             slurm::ended_tasks(&jobs)
         } else {
@@ -539,29 +543,16 @@ pub fn statuses(dir: &Path, m: &Manifest) -> Vec<MemberStatus> {
         .collect()
 }
 
-/// Writes the command's tables from the members as they are; returns the exit code: 0 when
-/// every member is ok, 1 otherwise (the tables then list which and why).
-fn finish(dir: &Path, m: &Manifest, scenes: &[Scene], st: &[MemberStatus]) -> i32 {
-    let written = match m.kind {
-        Kind::Sweep => {
-            let s = m.sweep.as_ref().expect("checked by Manifest::read");
-            crate::sweep::write_summary(dir, &s.key, &s.values, &m.members, st)
-        }
-        Kind::Figure => {
-            let n = m.figure.as_ref().expect("checked by Manifest::read").number;
-            let named: Vec<(String, Scene)> = m
-                .members
-                .iter()
-                .cloned()
-                .zip(scenes.iter().cloned())
-                .collect();
-            crate::figures::finish(n, dir, &named, st)
-        }
-        Kind::Study => {
-            let s = m.study.as_ref().expect("checked by Manifest::read");
-            crate::study::finish(dir, &m.title, s, &m.members, st)
-        }
-    };
+/// Writes the command's tables from the members as they are: `Ok` when every member is ok,
+/// otherwise a failure that names the members that are not (the tables list which and why).
+fn finish(
+    dir: &Path,
+    m: &Manifest,
+    scenes: &[Scene],
+    st: &[MemberStatus],
+    tables: WriteTables,
+) -> Result<(), CommandError> {
+    let written = tables(dir, m, scenes, st);
     let bad: Vec<String> = m
         .members
         .iter()
@@ -574,56 +565,49 @@ fn finish(dir: &Path, m: &Manifest, scenes: &[Scene], st: &[MemberStatus]) -> i3
             eprintln!("member {n}: {}: {}", s.state.as_str(), s.reason);
         }
     }
-    let mut code = 0;
+    let mut problems = Vec::new();
     if let Err(e) = written {
-        eprintln!("error: {} {}: {e}", m.kind.name(), dir.display());
-        code = crate::cli::EXIT_FAILED;
+        problems.push(format!("{} {}: {e}", m.kind.name(), dir.display()));
     }
     if !bad.is_empty() {
-        eprintln!(
+        problems.push(format!(
             "{}: {} of {} members not ok: {}",
             m.kind.name(),
             bad.len(),
             m.members.len(),
             bad.join(", ")
-        );
-        code = crate::cli::EXIT_FAILED;
+        ));
     }
-    code
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(CommandError::Failed(problems.join("\n")))
+    }
 }
 
-/// `ekfsi collect DIR [--retry-failed]`: the tables from the members as they are; with
-/// `retry`, failed and missing members run again (local engine: here, then collected again;
-/// slurm: resubmitted as one array of just those tasks). Exit code: 2 not a batch folder, 1 a
-/// member not ok (or a resubmission refused), 0 all ok.
-pub fn collect(dir: &Path, retry: bool, jobs: usize, quiet: bool) -> i32 {
-    let m = match Manifest::read(dir) {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("error: collect: {e}");
-            return crate::cli::EXIT_INPUT;
-        }
-    };
-    let dir = match std::path::absolute(dir) {
-        Ok(d) => d,
-        Err(e) => {
-            eprintln!("error: collect: '{}': {e}", dir.display());
-            return crate::cli::EXIT_INPUT;
-        }
-    };
+/// `ekfsi collect DIR [--retry-failed]`: the tables from the members as they are (written by
+/// `tables` of the batch's kind); with `retry`, failed and missing members run again (local
+/// engine: here, then collected again; slurm: resubmitted as one array of just those tasks).
+/// Bad input: not a batch folder; a failure: a member not ok (or a resubmission refused).
+pub fn collect(
+    dir: &Path,
+    retry: bool,
+    jobs: usize,
+    quiet: bool,
+    tables: fn(Kind) -> WriteTables,
+) -> Result<(), CommandError> {
+    let m = Manifest::read(dir).map_err(|e| CommandError::input(format!("collect: {e}")))?;
+    let tables = tables(m.kind);
+    let dir = std::path::absolute(dir)
+        .map_err(|e| CommandError::input(format!("collect: '{}': {e}", dir.display())))?;
     let mut scenes = Vec::new();
     for name in &m.members {
-        match Scene::load(&dir.join(SCENES_DIR).join(format!("{name}.toml"))) {
-            Ok(s) => scenes.push(s),
-            Err(e) => {
-                eprintln!("error: collect: member scene {}", e.join("; "));
-                return crate::cli::EXIT_INPUT;
-            }
-        }
+        let s = Scene::load(&dir.join(SCENES_DIR).join(format!("{name}.toml")))
+            .map_err(|e| CommandError::input(format!("collect: member scene {}", e.join("; "))))?;
+        scenes.push(s);
     }
     if retry && m.engine == Engine::Slurm && slurm::on_path("sbatch").is_none() {
-        eprintln!("error: collect --retry-failed: `sbatch` is not on PATH (load SLURM, e.g. `module load slurm`)");
-        return crate::cli::EXIT_INPUT;
+        return Err(CommandError::input("collect --retry-failed: `sbatch` is not on PATH (load SLURM, e.g. `module load slurm`)"));
     }
     let mut st = statuses(&dir, &m);
     let redo: Vec<usize> = st
@@ -636,7 +620,7 @@ pub fn collect(dir: &Path, retry: bool, jobs: usize, quiet: bool) -> i32 {
         if retry {
             eprintln!("collect --retry-failed: no failed or missing member to run again");
         }
-        return finish(&dir, &m, &scenes, &st);
+        return finish(&dir, &m, &scenes, &st, tables);
     }
     let names: Vec<&str> = redo.iter().map(|&k| m.members[k].as_str()).collect();
     match m.engine {
@@ -644,7 +628,7 @@ pub fn collect(dir: &Path, retry: bool, jobs: usize, quiet: bool) -> i32 {
             eprintln!("running again here: {}", names.join(", "));
             run_local(&dir, &m.members, &scenes, &redo, jobs, quiet);
             st = statuses(&dir, &m);
-            finish(&dir, &m, &scenes, &st)
+            finish(&dir, &m, &scenes, &st, tables)
         }
         Engine::Slurm => {
             let script = dir.join(SCRIPT_FILE);
@@ -680,12 +664,13 @@ pub fn collect(dir: &Path, retry: bool, jobs: usize, quiet: bool) -> i32 {
                         "watch it with `squeue -j {job}`, then `ekfsi collect {}`",
                         dir.display()
                     );
-                    finish(&dir, &m2, &scenes, &st)
+                    finish(&dir, &m2, &scenes, &st, tables)
                 }
                 Err(e) => {
-                    eprintln!("error: collect --retry-failed: {e} (nothing resubmitted)");
-                    let _ = finish(&dir, &m, &scenes, &st);
-                    crate::cli::EXIT_FAILED
+                    let _ = finish(&dir, &m, &scenes, &st, tables);
+                    Err(CommandError::failed(format!(
+                        "collect --retry-failed: {e} (nothing resubmitted)"
+                    )))
                 }
             }
         }

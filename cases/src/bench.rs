@@ -4,6 +4,7 @@
 //! iterations, one fluid solve (assemble + factorise + solve on the initial mesh, median of 3)
 //! and the ratio of a coupled window to it, peak resident memory.
 
+use crate::error::CommandError;
 use crate::output::{read_csv, FolderMode};
 use crate::runner::RunOptions;
 use crate::scene::Scene;
@@ -44,12 +45,13 @@ pub fn one_fluid_solve_seconds(scene: &Scene) -> Result<(f64, usize), String> {
     Ok((median(&mut times), nodes))
 }
 
-/// Runs the benchmark; returns the exit code.
-pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
+/// Runs the benchmark and prints its table.
+pub fn bench(mut scene: Scene, end: Option<f64>) -> Result<(), CommandError> {
     if let Some(e) = end {
         if !(e > 0.0 && e.is_finite()) {
-            eprintln!("error: --end = {e} must be > 0 (s)");
-            return crate::cli::EXIT_INPUT;
+            return Err(CommandError::input(format!(
+                "--end = {e} must be > 0 (s), the simulated time of the bench run"
+            )));
         }
         scene.time.end = e;
         scene.output.outline_times.retain(|t| *t <= e);
@@ -60,13 +62,8 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
     scene.time.checkpoint_every = 0;
     let dir = std::env::temp_dir().join(format!("ekfsi-bench-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let (fluid_solve, nodes) = match one_fluid_solve_seconds(&scene) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("error: bench: {e}");
-            return crate::cli::EXIT_FAILED;
-        }
-    };
+    let (fluid_solve, nodes) =
+        one_fluid_solve_seconds(&scene).map_err(|e| CommandError::failed(format!("bench: {e}")))?;
     let opts = RunOptions {
         out: dir.clone(),
         mode: FolderMode::New,
@@ -74,13 +71,8 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
         stop_after_checkpoints: None,
     };
     let t0 = Instant::now();
-    let summary = match crate::fsi::run_scene(&scene, &opts) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: bench run: {e}");
-            return crate::cli::EXIT_FAILED;
-        }
-    };
+    let summary = crate::fsi::run_scene(&scene, &opts)
+        .map_err(|e| CommandError::failed(format!("bench run: {e}")))?;
     let wall = t0.elapsed().as_secs_f64();
     let coupling = read_csv(&dir.join("coupling.csv")).ok();
     let mut per_window = coupling
@@ -130,7 +122,7 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
     );
     println!("| peak resident memory | {peak:.0} MiB |");
     let _ = std::fs::remove_dir_all(&dir);
-    0
+    Ok(())
 }
 
 /// What the pictures of one scene cost against its run (`ekfsi bench --pictures`).
@@ -260,8 +252,8 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
 }
 
 /// `ekfsi bench --pictures`: [`picture_cost`] of every shipped scene (or of the given one),
-/// printed as a table; exit 1 when a scene could not be measured.
-pub fn picture_bench(scenes: Vec<(String, Scene)>, windows: usize) -> i32 {
+/// printed as a table; a failure when a scene could not be measured.
+pub fn picture_bench(scenes: Vec<(String, Scene)>, windows: usize) -> Result<(), CommandError> {
     println!(
         "ekfsi bench --pictures: picture wall time against the run's (estimated from {windows} windows: build + windows × median window)"
     );
@@ -297,8 +289,11 @@ pub fn picture_bench(scenes: Vec<(String, Scene)>, windows: usize) -> i32 {
         println!("largest share: {:.2} % ({n})", 100.0 * s);
     }
     if failed > 0 {
-        crate::cli::EXIT_FAILED
+        Err(CommandError::failed(format!(
+            "bench --pictures: {failed} of {} scenes not measured (their rows say why)",
+            scenes.len()
+        )))
     } else {
-        0
+        Ok(())
     }
 }

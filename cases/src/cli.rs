@@ -1,17 +1,16 @@
-//! The `ekfsi` command line (clap). Exit codes: 0 success, 1 a run that could not finish,
-//! 2 bad input (scene, flags, folder): nothing written.
+//! The `ekfsi` command line (clap): parses the flags, calls the library commands (each returns
+//! `Result<_, CommandError>`) and is the only place that turns their outcome into the process
+//! exit code: 0 success, 1 a run that could not finish, 2 bad input (scene, flags, folder):
+//! nothing written, 130 stopped by a signal.
 
 use crate::effects::EffectReport;
+use crate::error::CommandError;
+pub use crate::error::{EXIT_FAILED, EXIT_INPUT};
 use crate::output::FolderMode;
-use crate::runner::{RunError, RunOptions};
+use crate::runner::RunOptions;
 use crate::scene::{Scene, DEFAULT_SCENE_TOML};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
-
-/// Exit code for bad input.
-pub const EXIT_INPUT: i32 = 2;
-/// Exit code for a run that could not finish.
-pub const EXIT_FAILED: i32 = 1;
 
 #[derive(Parser, Debug)]
 #[command(name = "ekfsi", version, about = "Partitioned fluid-structure-interaction co-simulation: a soft particle in electrokinetic flow with the Maxwell stress (DEP).", long_about = None)]
@@ -140,9 +139,11 @@ pub enum Command {
         /// Scene file (TOML).
         scene: PathBuf,
     },
-    /// Print the commented default scene (`--template`) or list the shipped scenes.
+    /// Print the default scene (every key with its value), the commented template
+    /// (`--template`: every key with its unit, the effects vocabulary), or the shipped scenes.
     Scene {
-        /// Print the commented full scene (the seed's fig. 7b).
+        /// Print the commented template instead: every key with its unit and the effects
+        /// vocabulary (the seed's fig. 7b).
         #[arg(long)]
         template: bool,
         /// List the scenes shipped in cases/scenes/.
@@ -323,11 +324,24 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene, Vec<String>> {
     }
 }
 
-fn input_errors(lines: &[String]) -> i32 {
-    for l in lines {
-        eprintln!("error: {l}");
+/// Prints a command's failure on stderr and gives its exit code (the only place that maps
+/// [`CommandError`] to a process exit, [`CommandError::exit_code`]).
+fn report_error(e: &CommandError) -> i32 {
+    match e {
+        CommandError::Input(lines) => {
+            for l in lines {
+                eprintln!("error: {l}");
+            }
+        }
+        CommandError::Failed(m) => {
+            for l in m.lines() {
+                eprintln!("error: {l}");
+            }
+        }
+        CommandError::Signalled(m) => eprintln!("interrupted: {m}"),
+        CommandError::Interrupted => eprintln!("{e}"),
     }
-    EXIT_INPUT
+    e.exit_code()
 }
 
 /// Entry point; returns the exit code.
@@ -342,7 +356,25 @@ pub fn main() -> i32 {
         }
     };
     init_tracing(cli.verbose, matches!(cli.command, Command::Run { .. }));
-    match cli.command {
+    match command(cli.command) {
+        Ok(()) => 0,
+        Err(e) => report_error(&e),
+    }
+}
+
+/// The batch tables of each kind, for `ekfsi collect`.
+fn tables_of(kind: crate::batch::Kind) -> crate::batch::WriteTables {
+    use crate::batch::Kind;
+    match kind {
+        Kind::Sweep => crate::sweep::finish_batch,
+        Kind::Figure => crate::figures::finish_batch,
+        Kind::Study => crate::study::finish_batch,
+    }
+}
+
+/// Runs one command.
+fn command(command: Command) -> Result<(), CommandError> {
+    match command {
         Command::Scene {
             template,
             list,
@@ -362,25 +394,26 @@ pub fn main() -> i32 {
                         let hint = crate::scene::nearest(&name, &names)
                             .map(|n| format!(" did you mean '{n}'?"))
                             .unwrap_or_default();
-                        return input_errors(&[format!(
+                        return Err(CommandError::input(format!(
                             "--show: no shipped scene '{name}';{hint} (`ekfsi scene --list`)"
-                        )]);
+                        )));
                     }
                 }
-            } else {
-                let _ = template;
+            } else if template {
+                // Every key with its unit and the effects vocabulary, commented.
                 print!("{DEFAULT_SCENE_TOML}");
+            } else {
+                // The default scene as a run resolves it: every key with its value.
+                print!("{}", Scene::default().to_toml());
             }
-            0
+            Ok(())
         }
-        Command::Check { scene } => match Scene::load(&scene) {
-            Ok(s) => {
-                println!("{}: ok — {}", scene.display(), s.title);
-                print!("{}", EffectReport::new(&s).to_text());
-                0
-            }
-            Err(lines) => input_errors(&lines),
-        },
+        Command::Check { scene } => {
+            let s = Scene::load(&scene).map_err(CommandError::Input)?;
+            println!("{}: ok — {}", scene.display(), s.title);
+            print!("{}", EffectReport::new(&s).to_text());
+            Ok(())
+        }
         Command::Run {
             scene,
             out,
@@ -391,10 +424,7 @@ pub fn main() -> i32 {
             solid_at,
             peer_timeout,
         } => {
-            let s = match load_scene(scene.as_deref()) {
-                Ok(s) => s,
-                Err(lines) => return input_errors(&lines),
-            };
+            let s = load_scene(scene.as_deref()).map_err(CommandError::Input)?;
             let out = out.unwrap_or_else(|| s.output.folder.clone());
             let mode = if resume {
                 FolderMode::Resume
@@ -403,31 +433,25 @@ pub fn main() -> i32 {
             } else {
                 FolderMode::New
             };
-            if let Err(e) = crate::output::check_folder(&out, mode) {
-                return input_errors(&[e]);
-            }
+            crate::output::check_folder(&out, mode).map_err(CommandError::input)?;
             if !(peer_timeout >= 0.0 && peer_timeout.is_finite()) {
-                return input_errors(&[format!(
+                return Err(CommandError::input(format!(
                     "--peer-timeout: seconds >= 0 expected, got {peer_timeout}"
-                )]);
+                )));
             }
             if mode == FolderMode::Resume {
                 // Refused before the participants are asked for anything.
-                if let Err(e) = crate::runner::check_resume(&s, &out) {
-                    return report_run(Err(e));
-                }
+                crate::runner::check_resume(&s, &out)?;
             }
             // Participant processes: connected and checked (handshake) before the folder is
             // touched; a wrong address or peer is bad input.
-            let remotes = match crate::fsi::connect_remotes(
+            let remotes = crate::fsi::connect_remotes(
                 &s,
                 fluid_at.as_deref(),
                 solid_at.as_deref(),
                 peer_timeout,
-            ) {
-                Ok(r) => r,
-                Err(e) => return input_errors(&[e]),
-            };
+            )
+            .map_err(CommandError::input)?;
             eprint!("{}", EffectReport::new(&s).to_text());
             // Ctrl-C / SIGTERM: stop at the next window boundary with a checkpoint (exit 130).
             if let Err(e) = crate::interrupt::install() {
@@ -439,17 +463,15 @@ pub fn main() -> i32 {
                 quiet,
                 stop_after_checkpoints: crate::testing_stop_after(),
             };
-            report_run(crate::members::run_recorded_with(&s, &opts, remotes))
+            report_run(crate::members::run_recorded_with(&s, &opts, remotes)?);
+            Ok(())
         }
         Command::Serve {
             role,
             scene,
             listen,
         } => {
-            let s = match load_scene(scene.as_deref()) {
-                Ok(s) => s,
-                Err(lines) => return input_errors(&lines),
-            };
+            let s = load_scene(scene.as_deref()).map_err(CommandError::Input)?;
             let role = match role {
                 ServeRole::Fluid => coupler::transport::Role::Fluid,
                 ServeRole::Solid => coupler::transport::Role::Solid,
@@ -465,12 +487,9 @@ pub fn main() -> i32 {
             quiet,
             engine,
         } => {
-            let s = match Scene::load(&scene) {
-                Ok(s) => s,
-                Err(lines) => return input_errors(&lines),
-            };
+            let s = Scene::load(&scene).map_err(CommandError::Input)?;
             if jobs.is_some() && engine.engine == EngineName::Slurm {
-                return input_errors(&["--jobs is for the local engine; with --engine slurm, SLURM runs the array tasks as the partition allows".into()]);
+                return Err(CommandError::input("--jobs is for the local engine; with --engine slurm, SLURM runs the array tasks as the partition allows"));
             }
             let jobs = jobs.unwrap_or_else(crate::batch::default_jobs);
             crate::sweep::sweep(&s, &vary, &out, force, &engine.options(jobs, quiet))
@@ -496,10 +515,10 @@ pub fn main() -> i32 {
             end,
             out,
             engine,
-        } => match Scene::load(&scene) {
-            Ok(s) => crate::study::study(&s, &refine, levels, end, &out, &engine.options(1, true)),
-            Err(lines) => input_errors(&lines),
-        },
+        } => {
+            let s = Scene::load(&scene).map_err(CommandError::Input)?;
+            crate::study::study(&s, &refine, levels, end, &out, &engine.options(1, true))
+        }
         Command::Collect {
             dir,
             retry_failed,
@@ -510,6 +529,7 @@ pub fn main() -> i32 {
             retry_failed,
             jobs.unwrap_or_else(crate::batch::default_jobs),
             quiet,
+            tables_of,
         ),
         Command::Bench {
             scene,
@@ -518,17 +538,14 @@ pub fn main() -> i32 {
             ..
         } => {
             let scenes = match scene.as_deref() {
-                Some(p) => match load_scene(Some(p)) {
-                    Ok(s) => vec![(p.display().to_string(), s)],
-                    Err(lines) => return input_errors(&lines),
-                },
+                Some(p) => {
+                    let s = load_scene(Some(p)).map_err(CommandError::Input)?;
+                    vec![(p.display().to_string(), s)]
+                }
                 None => {
                     let mut v = Vec::new();
                     for s in crate::library::SCENES {
-                        match s.parse() {
-                            Ok(sc) => v.push((s.name.to_string(), sc)),
-                            Err(e) => return input_errors(&[e]),
-                        }
+                        v.push((s.name.to_string(), s.parse().map_err(CommandError::input)?));
                     }
                     v
                 }
@@ -536,10 +553,7 @@ pub fn main() -> i32 {
             crate::bench::picture_bench(scenes, windows)
         }
         Command::Bench { scene, end, .. } => {
-            let s = match load_scene(scene.as_deref()) {
-                Ok(s) => s,
-                Err(lines) => return input_errors(&lines),
-            };
+            let s = load_scene(scene.as_deref()).map_err(CommandError::Input)?;
             crate::bench::bench(s, end)
         }
         Command::Benchmark {
@@ -552,45 +566,25 @@ pub fn main() -> i32 {
     }
 }
 
-/// Prints a run's outcome and gives its exit code.
-pub fn report_run(r: Result<crate::runner::RunSummary, RunError>) -> i32 {
-    match r {
-        Ok(s) => {
-            // The process's own wall time; a resumed run says where it resumed and what the
-            // earlier processes spent before that point.
-            let resumed = match s.resumed {
-                Some((t, w)) => format!(
-                    " (this process, resumed at t = {t:.4e} s; {w:.1} s wall before the resume point)"
-                ),
-                None => String::new(),
-            };
-            println!(
-                "done: {} windows to t = {:.4e} s in {:.1} s wall{resumed}, mean {:.2} coupling iterations, {} retried, {} rejected by time.tolerance, {} mesh fallbacks; outputs in {}",
-                s.windows,
-                s.t_end,
-                s.wall_seconds,
-                s.mean_iterations,
-                s.retried_windows,
-                s.rejected_windows,
-                s.mesh_fallbacks,
-                s.out.display()
-            );
-            0
-        }
-        Err(RunError::Input(m)) => input_errors(&[m]),
-        Err(RunError::Failed(m)) => {
-            eprintln!("error: {m}");
-            EXIT_FAILED
-        }
-        Err(RunError::Signalled(m)) => {
-            eprintln!("interrupted: {m}");
-            crate::interrupt::EXIT_SIGNAL
-        }
-        Err(RunError::Interrupted) => {
-            eprintln!(
-                "stopped after a checkpoint (EKFSI_STOP_AFTER_CHECKPOINTS); continue with --resume"
-            );
-            EXIT_FAILED
-        }
-    }
+/// Prints a finished run's outcome (`done: …`).
+pub fn report_run(s: crate::runner::RunSummary) {
+    // The process's own wall time; a resumed run says where it resumed and what the
+    // earlier processes spent before that point.
+    let resumed = match s.resumed {
+        Some((t, w)) => format!(
+            " (this process, resumed at t = {t:.4e} s; {w:.1} s wall before the resume point)"
+        ),
+        None => String::new(),
+    };
+    println!(
+        "done: {} windows to t = {:.4e} s in {:.1} s wall{resumed}, mean {:.2} coupling iterations, {} retried, {} rejected by time.tolerance, {} mesh fallbacks; outputs in {}",
+        s.windows,
+        s.t_end,
+        s.wall_seconds,
+        s.mean_iterations,
+        s.retried_windows,
+        s.rejected_windows,
+        s.mesh_fallbacks,
+        s.out.display()
+    );
 }

@@ -15,6 +15,7 @@
 //! | 9 | the flow-field pictures at 1, 2, 4, 12 ms (copied from the member folder) |
 
 use crate::batch::{EngineOptions, FigureInfo, Kind, Manifest};
+use crate::error::CommandError;
 use crate::library::{figure_scenes, ShippedScene};
 use crate::members::{MemberState, MemberStatus};
 use crate::output::{atomic_write, read_csv};
@@ -26,18 +27,15 @@ fn last_row(dir: &Path) -> Option<Vec<f64>> {
     read_csv(&dir.join("series.csv")).ok()?.rows.last().cloned()
 }
 
-/// Runs figure `n` (local engine) or submits its members (slurm); returns the exit code.
+/// Runs figure `n` (local engine) or submits its members (slurm).
 pub fn figure(
     n: u32,
     out: Option<PathBuf>,
     force: bool,
     end: Option<f64>,
     eng: &EngineOptions,
-) -> i32 {
-    let fail = |m: String| {
-        eprintln!("error: {m}");
-        crate::cli::EXIT_INPUT
-    };
+) -> Result<(), CommandError> {
+    let fail = |m: String| Err(CommandError::input(m));
     if !(2..=12).contains(&n) {
         return fail(format!("figure {n}: the seed's figures 2..=12 are available (figure 1 is the sketch of the geometry)"));
     }
@@ -48,7 +46,9 @@ pub fn figure(
             Ok(mut sc) => {
                 if let Some(e) = end {
                     if !(e > 0.0 && e.is_finite()) {
-                        return fail(format!("--end = {e} must be > 0 (s)"));
+                        return fail(format!(
+                            "--end = {e} must be > 0 (s), the simulated time of every member"
+                        ));
                     }
                     truncate(&mut sc, e);
                 }
@@ -71,7 +71,28 @@ pub fn figure(
         study: None,
         submissions: Vec::new(),
     };
-    crate::batch::start(manifest, &members, &out, force, eng)
+    crate::batch::start(manifest, &members, &out, force, eng, finish_batch)
+}
+
+/// The figure's tables and pictures for [`crate::batch`] ([`crate::batch::WriteTables`]).
+pub fn finish_batch(
+    dir: &Path,
+    m: &Manifest,
+    scenes: &[Scene],
+    st: &[MemberStatus],
+) -> Result<(), String> {
+    let n = m
+        .figure
+        .as_ref()
+        .ok_or("batch.toml of a figure has no [figure] table")?
+        .number;
+    let named: Vec<(String, Scene)> = m
+        .members
+        .iter()
+        .cloned()
+        .zip(scenes.iter().cloned())
+        .collect();
+    finish(n, dir, &named, st)
 }
 
 /// Writes `figure.csv` (one row per member: its status, last series row, title, time reached

@@ -6,7 +6,7 @@
 //! FsiStepper::step_window ─► coupler::Coupler::advance(dt)
 //!     fluid thread: FluidSide  (MeshMotion.update → FluidSolver.set_mesh_motion / replace_mesh,
 //!                               solve_potential, solve_flow → nodal forces)
-//!     solid thread: SolidSide  (solid_solver::SolidParticipant: save/restore/solve_step/accept)
+//!     solid thread: SolidSide  (solid_solver::ParticleModel: save/restore/solve_step/accept)
 //! ```
 //!
 //! Both sides live behind `Arc<Mutex<…>>`: the coupler's threads lock them during a window,
@@ -16,7 +16,7 @@
 //! exports between two windows — the fluid solver's (`FluidSolver::export_state`: mesh, BDF
 //! velocity history, potential), the mesh motion's (`MeshMotion::export_state`: reference mesh,
 //! window position, position history, remesh log), the solid model's
-//! (`SolidParticipant::export_state`: displacement, velocity, acceleration, pressure, the BDF
+//! (`ParticleModel::export_state`: displacement, velocity, acceleration, pressure, the BDF
 //! history and the held Newton tangent) — and the coupler's own checkpoint (interface history,
 //! quasi-Newton history). `load_checkpoint` builds the system from the scene as a fresh run does
 //! and imports those states: a resume costs the set-up, not the simulated time before the
@@ -28,13 +28,12 @@ use crate::runner::{
     WindowReport,
 };
 use crate::scene::{
-    AccelerationKind, CouplingSchemeKind, GeometryCoupling, InterfaceConditionKind, ParticleShape,
-    Scene, SolidIntegrator, SolidModel,
+    CouplingSchemeKind, GeometryCoupling, InterfaceConditionKind, ParticleShape, Scene,
+    SolidIntegrator, SolidModel,
 };
-use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
+use coupler::participant::{InterfaceMotion, MeshMoveReport, ParticipantError};
 use coupler::{
-    ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind,
-    SolidParticipant as CouplerSolid,
+    ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind, SolidParticipant,
 };
 use fem_kernel::mesh::displaced;
 use fem_kernel::meshgen::{self, ChannelSpec, MeshSizing, ParticleSpec};
@@ -44,7 +43,9 @@ use fluid_solver::{
 };
 use mesh_mover::{KernelRemesher, MeshMotion, MeshMotionParams, QualityPolicy, WindowMode};
 use serde::{Deserialize, Serialize};
-use solid_solver::{MaterialModel, SolidConfig, SolidParticipant, TimeIntegration};
+use solid_solver::{
+    InterfaceKinematics, MaterialModel, ParticleModel, SolidConfig, TimeIntegration,
+};
 use std::path::Path;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
@@ -183,7 +184,7 @@ impl FluidParticipant for SharedFluid {
     fn solve_flow(
         &mut self,
         dt: f64,
-        motion: &CouplerMotion,
+        motion: &InterfaceMotion,
     ) -> Result<Vec<f64>, ParticipantError> {
         let mut s = lock(&self.0);
         let v = pairs(&motion.velocity);
@@ -220,13 +221,13 @@ impl FluidParticipant for SharedFluid {
 /// The solid side: any particle model (which owns its time integrator and so its interface
 /// kinematics, `solid_solver::kinematics`) and its reference mesh for output.
 pub struct SolidSide {
-    pub model: Box<dyn SolidParticipant>,
+    pub model: Box<dyn ParticleModel>,
     /// Reference solid mesh (m), for output.
     pub mesh: fem_kernel::mesh::TriMesh,
 }
 
 impl SolidSide {
-    pub fn new(model: Box<dyn SolidParticipant>, mesh: fem_kernel::mesh::TriMesh) -> Self {
+    pub fn new(model: Box<dyn ParticleModel>, mesh: fem_kernel::mesh::TriMesh) -> Self {
         SolidSide { model, mesh }
     }
 }
@@ -254,8 +255,8 @@ impl SolidSide {
     }
 }
 
-fn motion(m: solid_solver::InterfaceMotion) -> CouplerMotion {
-    CouplerMotion {
+fn motion(m: InterfaceKinematics) -> InterfaceMotion {
+    InterfaceMotion {
         displacement: flat(&m.displacement),
         velocity: flat(&m.velocity),
     }
@@ -264,7 +265,7 @@ fn motion(m: solid_solver::InterfaceMotion) -> CouplerMotion {
 /// Adapter: [`SolidSide`] as the coupler's solid participant.
 pub struct SharedSolid(pub Arc<Mutex<SolidSide>>);
 
-impl CouplerSolid for SharedSolid {
+impl SolidParticipant for SharedSolid {
     fn interface_len(&self) -> usize {
         2 * lock(&self.0).model.interface_nodes().len()
     }
@@ -301,7 +302,7 @@ impl CouplerSolid for SharedSolid {
         &mut self,
         dt: f64,
         interface_forces: &[f64],
-    ) -> Result<CouplerMotion, ParticipantError> {
+    ) -> Result<InterfaceMotion, ParticipantError> {
         let m = lock(&self.0)
             .model
             .solve_step(dt, &pairs(interface_forces))
@@ -319,7 +320,7 @@ impl CouplerSolid for SharedSolid {
         dt: f64,
         interface_forces: &[f64],
         robin_forces: &[f64],
-    ) -> Result<CouplerMotion, ParticipantError> {
+    ) -> Result<InterfaceMotion, ParticipantError> {
         let m = lock(&self.0)
             .model
             .solve_step_robin(dt, &pairs(interface_forces), &pairs(robin_forces))
@@ -525,66 +526,51 @@ pub fn interface_condition(scene: &Scene) -> coupler::InterfaceCondition {
 }
 
 /// The acceleration a scene asks for (public so that studies can swap accelerations on one
-/// built system with [`coupler::Coupler::replace_acceleration`]).
+/// built system with [`coupler::Coupler::replace_acceleration`]); the name → type mapping is
+/// the coupler's ([`coupler::AccelerationChoice::build`]).
 pub fn acceleration(scene: &Scene, reference: Vec<f64>) -> Box<dyn coupler::Acceleration> {
-    use coupler::acceleration::*;
+    use coupler::AccelerationChoice;
     let c = &scene.coupling;
-    match c.acceleration {
-        AccelerationKind::Constant => Box::new(ConstantRelaxation::new(c.initial_relaxation)),
-        AccelerationKind::Aitken => Box::new(Aitken::new(AitkenConfig {
-            initial_relaxation: c.initial_relaxation,
-            ..Default::default()
-        })),
-        AccelerationKind::IqnIls => {
-            // Unlearned IQN-ILS step from the deformation modes' Dirichlet–Neumann gain
-            // μ/(G0·dt) (viscous relaxation time of the soft capsule over the window). When it
-            // is small (fig. 7b: 1e-3/(25 · 2e-4) = 0.2) only the rigid modes (gain ≈ dt·ξ/M,
-            // ~40) need a small factor: deformation 0.5, rigid modes 0.05 took 9.1 coupling
-            // iterations per window instead of 18.3 (coupler README). At small dt the
-            // deformation gain is large (≈ 40 at dt = 1 µs) and 0.5 fails there: keep 0.1.
-            let deformation_gain =
-                match (scene.solid.model.is_deformable(), scene.solid.shear_modulus) {
-                    (true, Some(g)) if g > 0.0 => scene.fluid.viscosity / (g * scene.time.step),
-                    _ => f64::INFINITY,
-                };
-            //
-            // Robin–Neumann: the damping already makes the plain iteration contract on the rigid
-            // and long-wave modes (gain 1 − R/α₀ ∈ [−0.1, 0.75] for the seed capsule), so no
-            // rigid-mode split: 0.5 on the whole complement while μ/(G0·dt) ≤ 2, else 0.1.
-            // Measured (coupling_probe): fig. 7b at dt = 2e-4 s (gain 0.2) 0.5 took 9, 7, 7, 7,
-            // 6, ... 3 iterations in windows 0, 1, ... 19; G0 = 12.5 Pa at 30 kV/m, dt = 6.25e-5 s
-            // (gain 1.3) 0.5 ran 40 windows at 12.3 per window where 0.1 failed in window 30
-            // (0.39 failed in window 23: this hard case is sensitive); at dt = 1e-5 s (gain 4)
-            // the short bending modes, whose resistance μk exceeds α₀, have RN gains
-            // ≈ −2μ/(G0·dt) as in DN: 0.5 took 37, 24, 19, ... and 0.1 took 29, 17, 10, ...
-            let robin = scene.coupling.interface_condition == InterfaceConditionKind::RobinNeumann;
-            let (unlearned_relaxation, rigid_mode_relaxation) = match (robin, deformation_gain) {
-                (true, g) if g <= 2.0 => (0.5, None),
-                (true, _) => (0.1, None),
-                (false, g) if g <= 0.5 => (0.5, Some(0.05)),
-                (false, _) => (0.1, None),
-            };
-            Box::new(IqnIls::new(IqnIlsConfig {
-                initial_relaxation: c.initial_relaxation,
-                max_used_iterations: c.max_used_iterations,
-                time_windows_reused: c.time_windows_reused,
-                filter_limit: c.filter_limit,
-                unlearned_relaxation,
-                rigid_mode_relaxation,
-                ..Default::default()
-            }))
+    let mut choice = c
+        .acceleration
+        .defaults()
+        .with_initial_relaxation(c.initial_relaxation);
+    match &mut choice {
+        AccelerationChoice::IqnIls(cfg) => {
+            let (unlearned, rigid) = iqn_ils_unlearned_relaxation(scene);
+            cfg.max_used_iterations = c.max_used_iterations;
+            cfg.time_windows_reused = c.time_windows_reused;
+            cfg.filter_limit = c.filter_limit;
+            cfg.unlearned_relaxation = unlearned;
+            cfg.rigid_mode_relaxation = rigid;
         }
-        AccelerationKind::IqnImvj => Box::new(IqnImvj::new(IqnImvjConfig {
-            initial_relaxation: c.initial_relaxation,
-            ..Default::default()
-        })),
-        AccelerationKind::RigidModes => Box::new(RigidModeCorrection::new(
-            RigidModeCorrectionConfig {
-                initial_relaxation: c.initial_relaxation.max(0.1),
-                ..Default::default()
-            },
-            reference,
-        )),
+        AccelerationChoice::RigidModes(cfg) => {
+            cfg.initial_relaxation = c.initial_relaxation.max(0.1);
+        }
+        _ => {}
+    }
+    choice.build(reference)
+}
+
+/// The unlearned IQN-ILS step of a scene (on the whole complement, and on the rigid modes
+/// when they get their own): from the deformation modes' Dirichlet–Neumann gain μ/(G0·dt),
+/// the viscous relaxation time of the soft capsule over the window. Under Dirichlet–Neumann,
+/// when that gain is ≤ 0.5 only the rigid modes (gain ≈ dt·ξ/M) need a small factor:
+/// (0.5, 0.05); else 0.1 on everything. Under Robin–Neumann the damping already makes the
+/// plain iteration contract on the rigid and long-wave modes, so no rigid-mode split: 0.5
+/// while the gain is ≤ 2, else 0.1. The measurements behind these thresholds are in the
+/// header of `cases/examples/coupling_probe.rs`.
+pub fn iqn_ils_unlearned_relaxation(scene: &Scene) -> (f64, Option<f64>) {
+    let deformation_gain = match (scene.solid.model.is_deformable(), scene.solid.shear_modulus) {
+        (true, Some(g)) if g > 0.0 => scene.fluid.viscosity / (g * scene.time.step),
+        _ => f64::INFINITY,
+    };
+    let robin = scene.coupling.interface_condition == InterfaceConditionKind::RobinNeumann;
+    match (robin, deformation_gain) {
+        (true, g) if g <= 2.0 => (0.5, None),
+        (true, _) => (0.1, None),
+        (false, g) if g <= 0.5 => (0.5, Some(0.05)),
+        (false, _) => (0.1, None),
     }
 }
 
@@ -1039,7 +1025,7 @@ impl CoupledStepper for FsiStepper {
                 .map_err(|e| format!("DEP forces: {e}"))?;
             let nodes = f.solver.interface_nodes().to_vec();
             let mesh = f.solver.mesh();
-            // Every other node (vertices) keeps the picture readable.
+            // Every fourth interface node: the arrows stay readable.
             nodes
                 .iter()
                 .zip(&forces)

@@ -8,8 +8,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
-/// Exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
-pub const EXIT_SIGNAL: i32 = 130;
+pub use crate::error::EXIT_SIGNAL;
 
 static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 /// The last signal received (0: none).

@@ -20,6 +20,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod cli;
 pub mod effects;
+pub mod error;
 pub mod figures;
 pub mod fsi;
 pub mod gmsh;

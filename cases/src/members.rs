@@ -8,6 +8,7 @@
 //! turn a folder (its run summary, the array task's log, the queue) into ok / failed / missing
 //! / running with a one-line reason.
 
+use crate::error::{EXIT_FAILED, EXIT_SIGNAL};
 use crate::output::{read_csv, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
 use crate::runner::{RunError, RunOptions, RunSummary};
 use crate::scene::Scene;
@@ -15,8 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-/// File name of a run's summary inside its run folder.
-pub const RUN_SUMMARY_FILE: &str = "run_summary.toml";
+pub use crate::output::RUN_SUMMARY_FILE;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,7 +147,7 @@ pub fn write_run_summary(
             let c = coupling();
             RunSummaryFile {
                 status: RunStatus::Failed,
-                exit_code: crate::cli::EXIT_FAILED,
+                exit_code: EXIT_FAILED,
                 t_end_s: c
                     .as_ref()
                     .and_then(|t| t.column("t"))
@@ -163,7 +163,7 @@ pub fn write_run_summary(
         }
         Err(RunError::Signalled(m)) => RunSummaryFile {
             status: RunStatus::Interrupted,
-            exit_code: crate::interrupt::EXIT_SIGNAL,
+            exit_code: EXIT_SIGNAL,
             t_end_s: read_csv(&dir.join("series.csv"))
                 .ok()
                 .and_then(|t| t.column("t"))
@@ -180,7 +180,7 @@ pub fn write_run_summary(
         },
         Err(RunError::Interrupted) => RunSummaryFile {
             status: RunStatus::Interrupted,
-            exit_code: crate::cli::EXIT_FAILED,
+            exit_code: EXIT_FAILED,
             t_end_s: read_csv(&dir.join("series.csv"))
                 .ok()
                 .and_then(|t| t.column("t"))

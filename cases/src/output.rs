@@ -249,6 +249,8 @@ pub fn read_csv(path: &Path) -> Result<CsvTable, String> {
 pub const RESOLVED_SCENE_FILE: &str = "scene.resolved.toml";
 /// Checkpoint file name inside a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+/// File name of a run's summary inside its run folder (`members.rs` documents its fields).
+pub const RUN_SUMMARY_FILE: &str = "run_summary.toml";
 
 /// How to treat an existing run folder.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -277,7 +279,7 @@ pub fn check_folder(dir: &Path, mode: FolderMode) -> Result<(), String> {
             if exists
                 && !empty
                 && !dir.join(RESOLVED_SCENE_FILE).exists()
-                && !dir.join(crate::members::RUN_SUMMARY_FILE).exists() =>
+                && !dir.join(RUN_SUMMARY_FILE).exists() =>
         {
             Err(format!(
             "output folder '{}' exists and is not an ekfsi run folder (no {RESOLVED_SCENE_FILE}); --force only overwrites run folders: choose another --out",

@@ -1,4 +1,5 @@
-//! The time-window driver shared by every coupled run.
+//! The time-window driver of the scene runs (`ekfsi run`, the members of sweeps, figures and
+//! studies, the bench): any [`CoupledStepper`].
 //!
 //! [`run`] steps a [`CoupledStepper`] (the coupled fluid + solid + mesh system, or any other
 //! participant set that advances one time window at a time) from the scene's start to its end:
@@ -211,6 +212,18 @@ impl std::fmt::Display for RunError {
     }
 }
 
+impl From<RunError> for crate::error::CommandError {
+    fn from(e: RunError) -> Self {
+        use crate::error::CommandError;
+        match e {
+            RunError::Input(m) => CommandError::Input(vec![m]),
+            RunError::Failed(m) => CommandError::Failed(m),
+            RunError::Signalled(m) => CommandError::Signalled(m),
+            RunError::Interrupted => CommandError::Interrupted,
+        }
+    }
+}
+
 pub const SERIES_HEADER: [&str; 10] = [
     "t",
     "xc",
@@ -345,7 +358,6 @@ pub fn run(
     let resumed = (opts.mode == FolderMode::Resume).then_some((state.t, state.wall_seconds_before));
 
     let bar = progress_bar(opts.quiet);
-    let wall = Instant::now();
     let end = scene.time.end;
     let tol_t = 1e-9 * scene.time.step;
 
@@ -355,7 +367,6 @@ pub fn run(
         state.next_output = 1;
     }
 
-    let mut iters_sum = 0usize;
     let mut windows_this_run = 0usize;
     let failures_at_start = state.failures;
     while state.t < end - tol_t {
@@ -390,7 +401,7 @@ pub fn run(
             Err(f) => {
                 if f.kind == FailureKind::PeerLost {
                     tracing::error!(t = state.t, reason = %f.reason, "participant process lost");
-                    write_checkpoint(scene, &scene_toml, stepper, &mut state, &dir)?;
+                    write_checkpoint(&scene_toml, stepper, &mut state, &dir)?;
                     finish_outputs(scene, &state, &dir)?;
                     bar.abandon();
                     return Err(RunError::Failed(format!(
@@ -448,7 +459,6 @@ pub fn run(
         }
         state.window += 1;
         windows_this_run += 1;
-        iters_sum += report.iterations;
         state.mesh_fallbacks += report.mesh_fallbacks;
         let (residual, residual_absolute) = report.final_residual();
         let mut row = vec![
@@ -526,7 +536,7 @@ pub fn run(
 
         let ce = scene.time.checkpoint_every;
         if ce > 0 && state.window % ce == 0 && state.t < end - tol_t {
-            write_checkpoint(scene, &scene_toml, stepper, &mut state, &dir)?;
+            write_checkpoint(&scene_toml, stepper, &mut state, &dir)?;
             if opts.stop_after_checkpoints == Some(state.checkpoints_written) {
                 bar.abandon();
                 return Err(RunError::Interrupted);
@@ -543,7 +553,6 @@ pub fn run(
     } else {
         iters_all.iter().sum::<f64>() / iters_all.len() as f64
     };
-    let _ = (iters_sum, windows_this_run, wall);
     Ok(RunSummary {
         windows: state.window,
         t_end: state.t,
@@ -573,13 +582,11 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
 }
 
 fn write_checkpoint(
-    scene: &Scene,
     scene_toml: &str,
     stepper: &dyn CoupledStepper,
     state: &mut RunnerState,
     dir: &Path,
 ) -> Result<(), RunError> {
-    let _ = scene;
     state.checkpoints_written += 1;
     let mut runner = state.clone();
     runner.wall_seconds_before += crate::process_seconds();
@@ -877,7 +884,7 @@ fn stop_on_signal(
         window = state.window,
         "{sig}: stopping at the window boundary"
     );
-    if let Err(e) = write_checkpoint(scene, scene_toml, stepper, state, dir) {
+    if let Err(e) = write_checkpoint(scene_toml, stepper, state, dir) {
         return e;
     }
     if let Err(e) = finish_outputs(scene, state, dir) {

@@ -2,8 +2,9 @@
 //!
 //! The built-in default ([`DEFAULT_SCENE_TOML`], printed by `ekfsi scene --template`) is the
 //! seed's figure 7b setup and documents every field with its unit. Unknown keys are rejected
-//! with the nearest valid name; [`Scene::validate`] checks ranges, the effect "needs" rules of
-//! DESIGN.md §6 and the particle's placement in the channel.
+//! with the nearest valid name; [`Scene::validate`] checks ranges, the effect "needs" rules
+//! (the vocabulary in the template, `cases/scenes/default.toml`; the model in `docs/model.md`)
+//! and the particle's placement in the channel.
 //!
 //! Coordinates: origin at the channel centre, x along the channel (inlet at x = −L/2, outlet at
 //! x = +L/2), y across it (walls at y = ±d/2).
@@ -25,7 +26,7 @@ pub struct Scene {
     /// What this scene reproduces.
     #[serde(default)]
     pub note: String,
-    /// Effects the scene calls for (DESIGN.md §6).
+    /// Effects the scene calls for (the vocabulary: `effects.rs`, the template).
     pub effects: Vec<Effect>,
     pub channel: Channel,
     pub particle: Particle,
@@ -286,22 +287,9 @@ pub enum CouplingSchemeKind {
     Explicit,
 }
 
-/// Acceleration of the fixed-point iteration.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AccelerationKind {
-    /// Constant under-relaxation by `initial_relaxation`.
-    Constant,
-    /// Aitken's dynamic relaxation starting from `initial_relaxation`.
-    Aitken,
-    /// Interface quasi-Newton, inverse least squares (columns reused across windows).
-    #[default]
-    IqnIls,
-    /// Interface quasi-Newton, inverse multi-vector Jacobian.
-    IqnImvj,
-    /// Rigid-mode coarse-space Newton plus Aitken on the deformation (free-floating bodies).
-    RigidModes,
-}
+/// Acceleration of the fixed-point iteration (names and types: the coupler's
+/// `acceleration/kind.rs`).
+pub use coupler::AccelerationKind;
 
 /// Geometry coupling inside a window (see `coupler::GeometryCoupling`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -1423,6 +1411,50 @@ mod tests {
         assert!(Scene::default()
             .with_value("solid.shear_modulu", "5")
             .is_err());
+    }
+
+    /// `ekfsi scene --template` prints [`DEFAULT_SCENE_TOML`]: it must name every key the
+    /// resolved default has, in its section, set or commented out.
+    #[test]
+    fn template_names_every_key_of_the_resolved_default() {
+        let resolved: toml::Table = toml::from_str(&Scene::default().to_toml()).unwrap();
+        let mut section = String::new();
+        let mut named: Vec<(String, String)> = Vec::new();
+        for line in DEFAULT_SCENE_TOML.lines() {
+            let l = line.trim();
+            if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+                section = h.to_string();
+            } else if let Some((k, _)) = l.trim_start_matches('#').split_once('=') {
+                let k = k.trim();
+                if !k.is_empty() && !k.contains(' ') {
+                    named.push((section.clone(), k.to_string()));
+                }
+            }
+        }
+        for (key, value) in &resolved {
+            let entries: Vec<(String, String)> = match value.as_table() {
+                Some(t) => t.keys().map(|k| (key.clone(), k.clone())).collect(),
+                None => vec![(String::new(), key.clone())],
+            };
+            for e in entries {
+                assert!(
+                    named.contains(&e),
+                    "the template does not name `{}.{}`",
+                    e.0,
+                    e.1
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn every_acceleration_name_is_a_scene_value() {
+        for k in AccelerationKind::ALL {
+            let s = Scene::default()
+                .with_value("coupling.acceleration", k.name())
+                .unwrap();
+            assert_eq!(s.coupling.acceleration, k);
+        }
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! it cannot listen on is bad input (exit 2, one line); a coupler that disconnects mid-run is
 //! exit 1 (its run folder has the checkpoint to resume from).
 
-use crate::cli::{EXIT_FAILED, EXIT_INPUT};
+use crate::error::CommandError;
 use crate::fsi::{build_sides, scene_hash, SharedFluid, SharedSolid};
 use crate::scene::Scene;
 use coupler::transport::{accept_coupler, serve_fluid, serve_solid, Role};
@@ -17,30 +17,20 @@ use std::io::Write;
 use std::net::TcpListener;
 use std::sync::{Arc, Mutex};
 
-/// Runs the server; returns the exit code.
-pub fn serve(role: Role, scene: &Scene, listen: &str) -> i32 {
+/// Runs the server until its coupler says `Shutdown`.
+pub fn serve(role: Role, scene: &Scene, listen: &str) -> Result<(), CommandError> {
     let hash = scene_hash(scene);
-    let sides = match build_sides(scene) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return EXIT_FAILED;
-        }
-    };
-    let listener = match TcpListener::bind(listen) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!(
-                "error: cannot listen on {listen}: {e}{}",
-                if e.kind() == std::io::ErrorKind::AddrInUse {
-                    " (another process has that port: choose another, or port 0 for any free one)"
-                } else {
-                    ""
-                }
-            );
-            return EXIT_INPUT;
-        }
-    };
+    let sides = build_sides(scene).map_err(CommandError::Failed)?;
+    let listener = TcpListener::bind(listen).map_err(|e| {
+        CommandError::input(format!(
+            "cannot listen on {listen}: {e}{}",
+            if e.kind() == std::io::ErrorKind::AddrInUse {
+                " (another process has that port: choose another, or port 0 for any free one)"
+            } else {
+                ""
+            }
+        ))
+    })?;
     let local = listener
         .local_addr()
         .map(|a| a.to_string())
@@ -52,13 +42,8 @@ pub fn serve(role: Role, scene: &Scene, listen: &str) -> i32 {
         coupler::transport::PROTOCOL_VERSION
     );
     let _ = std::io::stderr().flush();
-    let (mut transport, from) = match accept_coupler(&listener, role, hash) {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return EXIT_INPUT;
-        }
-    };
+    let (mut transport, from) =
+        accept_coupler(&listener, role, hash).map_err(|e| CommandError::input(e.to_string()))?;
     tracing::info!(coupler = %from, role = role.name(), "coupler connected");
     eprintln!("serving the coupler at {from}");
     let result = match role {
@@ -71,16 +56,11 @@ pub fn serve(role: Role, scene: &Scene, listen: &str) -> i32 {
             serve_solid(&mut p, &mut transport)
         }
     };
-    match result {
-        Ok(()) => {
-            eprintln!("done: the coupler at {from} finished");
-            0
-        }
-        Err(e) => {
-            eprintln!(
-                "error: lost the coupler at {from}: {e}; its run folder holds the last checkpoint (ekfsi run --resume)"
-            );
-            EXIT_FAILED
-        }
-    }
+    result.map_err(|e| {
+        CommandError::failed(format!(
+            "lost the coupler at {from}: {e}; its run folder holds the last checkpoint (ekfsi run --resume)"
+        ))
+    })?;
+    eprintln!("done: the coupler at {from} finished");
+    Ok(())
 }

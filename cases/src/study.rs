@@ -15,6 +15,7 @@
 //!   wall time), leaving out (and listing) levels that did not finish.
 
 use crate::batch::{EngineOptions, Kind, Manifest, StudyInfo};
+use crate::error::CommandError;
 use crate::fsi::FsiStepper;
 use crate::members::MemberStatus;
 use crate::output::{read_csv, CsvTable, FolderMode};
@@ -371,7 +372,7 @@ pub fn level_scenes(
             }
             Refine::Dt => {
                 // Coarsest = the scene's step (coarser steps fail the coupling at this scene's
-                // gains, DESIGN.md §7), finer by the ratio per level.
+                // gains: `coupler/examples/study.rs`), finer by the ratio per level.
                 s.time.step = (scene.time.step / r.powi(k as i32)).min(end);
                 s.time.min_step = Some(s.time.step / 16.0);
                 s.time.step
@@ -484,7 +485,7 @@ pub fn study_table(
 }
 
 /// `ekfsi study`: runs the ladder (one level at a time here, so wall times are not shared
-/// cores; or as a SLURM job array), then [`finish`]. Exit code as the CLI's.
+/// cores; or as a SLURM job array), then [`finish`].
 pub fn study(
     scene: &Scene,
     refine: &str,
@@ -492,22 +493,18 @@ pub fn study(
     end: Option<f64>,
     out: &Path,
     eng: &EngineOptions,
-) -> i32 {
-    let refine = match Refine::parse(refine) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return crate::cli::EXIT_INPUT;
-        }
-    };
+) -> Result<(), CommandError> {
+    let refine = Refine::parse(refine).map_err(CommandError::input)?;
     if levels < 2 {
-        eprintln!("error: --levels: {levels} is too few; give at least 2 (3 for observed orders)");
-        return crate::cli::EXIT_INPUT;
+        return Err(CommandError::input(format!(
+            "--levels: {levels} is too few; give at least 2 (3 for observed orders)"
+        )));
     }
     if let Some(e) = end {
         if !(e > 0.0 && e.is_finite()) {
-            eprintln!("error: --end: {e} s must be a positive time");
-            return crate::cli::EXIT_INPUT;
+            return Err(CommandError::input(format!(
+                "--end: {e} s must be a positive time"
+            )));
         }
     }
     let ladder = level_scenes(scene, refine, levels, end);
@@ -534,7 +531,21 @@ pub fn study(
     eng.jobs = 1;
     eng.quiet = true;
     // An existing study folder is rerun, as before: no --force needed.
-    crate::batch::start(manifest, &members, out, true, &eng)
+    crate::batch::start(manifest, &members, out, true, &eng, finish_batch)
+}
+
+/// The study's tables for [`crate::batch`] ([`crate::batch::WriteTables`]).
+pub fn finish_batch(
+    dir: &Path,
+    m: &Manifest,
+    _scenes: &[Scene],
+    st: &[MemberStatus],
+) -> Result<(), String> {
+    let s = m
+        .study
+        .as_ref()
+        .ok_or("batch.toml of a study has no [study] table")?;
+    finish(dir, &m.title, s, &m.members, st)
 }
 
 /// Writes a study's tables from its level folders: `summary.csv` (every level's status),

@@ -3,6 +3,7 @@
 //! (`cases/src/batch.rs`).
 
 use crate::batch::{EngineOptions, Kind, Manifest, SweepInfo};
+use crate::error::CommandError;
 use crate::members::{MemberState, MemberStatus};
 use crate::output::atomic_write;
 use crate::scene::Scene;
@@ -57,12 +58,15 @@ pub fn member_folder(key: &str, value: &str) -> String {
     format!("{leaf}={v}")
 }
 
-/// Runs the sweep (local engine) or submits it (slurm); returns the exit code.
-pub fn sweep(base: &Scene, vary: &str, out: &Path, force: bool, eng: &EngineOptions) -> i32 {
-    let fail = |m: String| {
-        eprintln!("error: {m}");
-        crate::cli::EXIT_INPUT
-    };
+/// Runs the sweep (local engine) or submits it (slurm).
+pub fn sweep(
+    base: &Scene,
+    vary: &str,
+    out: &Path,
+    force: bool,
+    eng: &EngineOptions,
+) -> Result<(), CommandError> {
+    let fail = |m: String| Err(CommandError::input(m));
     let (key, values) = match parse_vary(vary) {
         Ok(kv) => kv,
         Err(e) => return fail(e),
@@ -98,7 +102,21 @@ pub fn sweep(base: &Scene, vary: &str, out: &Path, force: bool, eng: &EngineOpti
         study: None,
         submissions: Vec::new(),
     };
-    crate::batch::start(manifest, &members, out, force, eng)
+    crate::batch::start(manifest, &members, out, force, eng, finish_batch)
+}
+
+/// The sweep's tables for [`crate::batch`] ([`crate::batch::WriteTables`]).
+pub fn finish_batch(
+    dir: &Path,
+    m: &Manifest,
+    _scenes: &[Scene],
+    st: &[MemberStatus],
+) -> Result<(), String> {
+    let s = m
+        .sweep
+        .as_ref()
+        .ok_or("batch.toml of a sweep has no [sweep] table")?;
+    write_summary(dir, &s.key, &s.values, &m.members, st)
 }
 
 /// Writes `summary.csv` of a sweep: one row per value, in order, with the member's last

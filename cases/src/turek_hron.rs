@@ -45,8 +45,9 @@
 // `!(x > y)` is deliberate (NaN must fail); Newmark updates index several arrays at once.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::error::CommandError;
 use crate::output;
-use coupler::participant::{InterfaceMotion as CouplerMotion, MeshMoveReport, ParticipantError};
+use coupler::participant::{InterfaceMotion, MeshMoveReport, ParticipantError};
 use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind};
 use fem_kernel::mesh::displaced;
 use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
@@ -301,7 +302,7 @@ impl FluidParticipant for SharedTurekHronFluid {
     fn solve_flow(
         &mut self,
         dt: f64,
-        motion: &CouplerMotion,
+        motion: &InterfaceMotion,
     ) -> Result<Vec<f64>, ParticipantError> {
         let mut s = lock(&self.0);
         let n_body = s.solver.interface_nodes().len();
@@ -875,21 +876,15 @@ fn fmt_osc(o: Option<Oscillation>, scale: f64, unit: &str, reference: (f64, f64,
 }
 
 /// `ekfsi benchmark CASE`: FSI1 prints the steady comparison; FSI2/3 run with progress,
-/// write `series.csv` and print mean ± amplitude and frequency. Returns the exit code.
+/// write `series.csv` and print mean ± amplitude and frequency.
 pub fn benchmark_command(
     case: &str,
     out: Option<&Path>,
     end: Option<f64>,
     resolution: Option<f64>,
     dt: Option<f64>,
-) -> i32 {
-    let case = match TurekHronCase::parse(case) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return crate::cli::EXIT_INPUT;
-        }
-    };
+) -> Result<(), CommandError> {
+    let case = TurekHronCase::parse(case).map_err(CommandError::input)?;
     let mut options = TurekHronOptions::new(case);
     if let Some(r) = resolution {
         options.resolution = r;
@@ -900,10 +895,7 @@ pub fn benchmark_command(
     if let Some(d) = dt {
         options.dt = d;
     }
-    if let Err(e) = options.validate() {
-        eprintln!("error: {e}");
-        return crate::cli::EXIT_INPUT;
-    }
+    options.validate().map_err(CommandError::input)?;
     if case.is_steady() {
         return match solve_fsi1(options.resolution) {
             Ok(r) => {
@@ -973,16 +965,15 @@ pub fn benchmark_command(
                                 .map_err(|e| e.to_string())
                         })
                     {
-                        eprintln!("error: --out {}: {e}", dir.display());
-                        return crate::cli::EXIT_FAILED;
+                        return Err(CommandError::failed(format!(
+                            "--out {}: {e}",
+                            dir.display()
+                        )));
                     }
                 }
-                0
+                Ok(())
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                crate::cli::EXIT_FAILED
-            }
+            Err(e) => Err(CommandError::failed(e.to_string())),
         };
     }
     match run_unsteady(options.clone(), out, false) {
@@ -1018,17 +1009,11 @@ pub fn benchmark_command(
                 s.mean_iterations
             );
             match s.failure {
-                Some(e) => {
-                    eprintln!("error: the run stopped early: {e}");
-                    crate::cli::EXIT_FAILED
-                }
-                None => 0,
+                Some(e) => Err(CommandError::failed(format!("the run stopped early: {e}"))),
+                None => Ok(()),
             }
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            crate::cli::EXIT_FAILED
-        }
+        Err(e) => Err(CommandError::failed(e.to_string())),
     }
 }
 

@@ -753,3 +753,28 @@ fn effect_report_names_the_drive_of_dep_only_and_shear_scenes() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `ekfsi scene` prints the default scene as a run resolves it (every key with its value, no
+/// comments); `ekfsi scene --template` the commented template (units, the effects vocabulary).
+#[test]
+fn scene_prints_the_default_and_template_the_commented_one() {
+    let dir = scratch("scene-template");
+    let plain = ekfsi(&["scene"], &dir);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    let plain = String::from_utf8_lossy(&plain.stdout).to_string();
+    assert!(
+        !plain.lines().any(|l| l.trim_start().starts_with('#')),
+        "{plain}"
+    );
+    let back = cases::scene::Scene::from_toml_str(&plain).unwrap();
+    assert_eq!(back, cases::scene::Scene::default());
+    let t = ekfsi(&["scene", "--template"], &dir);
+    assert!(t.status.success(), "{}", stderr(&t));
+    let t = String::from_utf8_lossy(&t.stdout).to_string();
+    assert_eq!(t, cases::scene::DEFAULT_SCENE_TOML);
+    assert!(
+        t.contains("#   electrophoresis") && t.contains("# m, channel"),
+        "{t}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -76,7 +76,7 @@ pub mod timestep;
 pub mod transport;
 pub mod window;
 
-pub use acceleration::{Acceleration, AccelerationInfo};
+pub use acceleration::{Acceleration, AccelerationChoice, AccelerationInfo, AccelerationKind};
 pub use error::CouplingError;
 pub use layout::{BlockKind, BlockLayout, ConvergenceCriterion, DataBlock, RelativeTo};
 pub use participant::{FluidParticipant, InterfaceMotion, ParticipantError, SolidParticipant};

@@ -4,10 +4,7 @@
 
 use std::sync::Arc;
 
-use crate::acceleration::{
-    Acceleration, Aitken, AitkenConfig, ConstantRelaxation, IqnIls, IqnIlsConfig, IqnImvj,
-    IqnImvjConfig, RigidModeCorrection, RigidModeCorrectionConfig,
-};
+use crate::acceleration::{Acceleration, AccelerationChoice, AccelerationKind, IqnIlsConfig};
 use crate::scheme::{CouplingConfig, SchemeKind};
 use crate::synthetic::{FreeFloatingModel, FreeFloatingParams, SyntheticFluid, SyntheticSolid};
 use crate::transport::ParticipantLink;
@@ -48,33 +45,36 @@ pub const STUDY_ACCELERATIONS: [&str; 8] = [
     "rigid-mode",
 ];
 
+/// The acceleration of a study label: a kind ([`AccelerationKind`], built in
+/// [`AccelerationChoice::build`]) with the study's settings.
 fn make(label: &str, model: &FreeFloatingModel, dt: f64) -> Box<dyn Acceleration> {
-    match label {
-        "constant-0.5" => Box::new(ConstantRelaxation::new(0.5)),
+    let choice = match label {
+        "constant-0.5" => AccelerationChoice::Constant { relaxation: 0.5 },
         // The best constant factor for gains in [g_min, g_max] of a negative-real spectrum:
         // ω = 2 / (2 + g_min + g_max) (contraction (g_max − g_min)/(2 + g_max + g_min)).
         "constant-opt" => {
             let g = model.modal_gains(dt);
             let gmax = g.iter().cloned().fold(0.0, f64::max);
             let gmin = g.iter().cloned().fold(f64::INFINITY, f64::min);
-            Box::new(ConstantRelaxation::new(2.0 / (2.0 + gmin + gmax)))
+            AccelerationChoice::Constant {
+                relaxation: 2.0 / (2.0 + gmin + gmax),
+            }
         }
-        "aitken" => Box::new(Aitken::new(AitkenConfig::default())),
-        "iqn-ils-no-reuse" => Box::new(IqnIls::new(IqnIlsConfig {
+        "iqn-ils-no-reuse" => AccelerationChoice::IqnIls(IqnIlsConfig {
             time_windows_reused: 0,
             ..Default::default()
-        })),
-        "iqn-ils" => Box::new(IqnIls::new(IqnIlsConfig::default())),
-        "iqn-ils-relaxed" => Box::new(IqnIls::new(IqnIlsConfig {
+        }),
+        "iqn-ils-relaxed" => AccelerationChoice::IqnIls(IqnIlsConfig {
             unlearned_relaxation: 0.1,
             ..Default::default()
-        })),
-        "iqn-imvj" => Box::new(IqnImvj::new(IqnImvjConfig::default())),
-        _ => Box::new(RigidModeCorrection::new(
-            RigidModeCorrectionConfig::default(),
-            model.coords.clone(),
-        )),
-    }
+        }),
+        "rigid-mode" => AccelerationKind::RigidModes.defaults(),
+        other => other
+            .parse::<AccelerationKind>()
+            .unwrap_or(AccelerationKind::RigidModes)
+            .defaults(),
+    };
+    choice.build(model.coords.clone())
 }
 
 /// Runs `windows` windows for every acceleration in `labels` and every `dt`, with

@@ -6,7 +6,7 @@
 use fem_kernel::meshgen::channel::{
     mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,
 };
-use solid_solver::{HyperelasticSolid, MaterialModel, SolidConfig, SolidParticipant};
+use solid_solver::{HyperelasticSolid, MaterialModel, ParticleModel, SolidConfig};
 use std::time::Instant;
 
 fn main() {

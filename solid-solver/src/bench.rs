@@ -6,7 +6,7 @@ use crate::config::{
     EdgeTraction, MaterialModel, NewtonSettings, SolidConfig, Support, TimeIntegration,
 };
 use crate::hyperelastic::HyperelasticSolid;
-use crate::participant::SolidParticipant;
+use crate::participant::ParticleModel;
 use fem_kernel::mesh::TriMesh;
 use fem_kernel::meshgen::channel::{
     mesh_channel_with_particle, ChannelSpec, MeshSizing, ParticleShape, ParticleSpec,

@@ -58,7 +58,7 @@
 use crate::config::SolidConfig;
 use crate::kinematics::{HistoryRef, TimeIntegration};
 use crate::material::{cofactor, det, Mat2, Material, Volumetric, COFACTOR_DERIVATIVE};
-use crate::participant::{InterfaceMotion, SolidError, SolidParticipant};
+use crate::participant::{InterfaceKinematics, ParticleModel, SolidError};
 use fem_kernel::element::{EdgeSample, P2Element};
 use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
 use fem_kernel::mesh::TriMesh;
@@ -1215,7 +1215,7 @@ impl HyperelasticSolid {
         dt: f64,
         interface_forces: &[[f64; 2]],
         robin: Option<Vec<f64>>,
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(cfg(format!(
                 "dt: the time step must be positive and finite (s), got {dt}"
@@ -1243,7 +1243,7 @@ impl HyperelasticSolid {
             self.newton_step(dt, ext, robin.as_deref())?;
         }
         let l = self.length_scale;
-        Ok(InterfaceMotion {
+        Ok(InterfaceKinematics {
             displacement: self
                 .interface_nodes
                 .iter()
@@ -1415,7 +1415,7 @@ impl HyperelasticSolid {
     }
 }
 
-impl SolidParticipant for HyperelasticSolid {
+impl ParticleModel for HyperelasticSolid {
     fn model_name(&self) -> String {
         self.material.name().to_string()
     }
@@ -1438,7 +1438,7 @@ impl SolidParticipant for HyperelasticSolid {
         &mut self,
         dt: f64,
         interface_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         self.solve_impl(dt, interface_forces, None)
     }
     fn set_interface_damping(&mut self, damping: &[[f64; 2]]) -> Result<(), SolidError> {
@@ -1461,7 +1461,7 @@ impl SolidParticipant for HyperelasticSolid {
         dt: f64,
         interface_forces: &[[f64; 2]],
         robin_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         if robin_forces.len() != self.interface_nodes.len() {
             return Err(cfg(format!(
                 "robin_forces: expected {} entries (one per interface node), got {}",

@@ -6,7 +6,7 @@
 //! | [`kinematics`] | [`TimeIntegration`]: BDF2 (default), Newmark, quasi-static; the one place that turns an end-of-step displacement into velocity and acceleration |
 //! | [`hyperelastic`] | [`HyperelasticSolid`]: P2 (–P1 mixed) total-Lagrangian assembler, Newton + line search, loads |
 //! | [`rigid`] | [`RigidBody`]: 3-DOF participant with the same interface |
-//! | [`participant`] | the [`SolidParticipant`] trait, [`InterfaceMotion`], [`SolidError`] |
+//! | [`participant`] | the [`ParticleModel`] trait, [`InterfaceKinematics`], [`SolidError`] |
 //! | [`bench`] | Newton-iteration cost table ([`bench::newton_table`], for `benches/newton.rs` and `ekfsi bench`) |
 //! | [`config`] | [`SolidConfig`], [`MaterialModel`], [`TimeIntegration`], supports, tractions |
 //!
@@ -27,7 +27,7 @@ pub use config::{
     EdgeTraction, MaterialModel, NewtonSettings, SolidConfig, Support, TimeIntegration,
 };
 pub use hyperelastic::{HyperelasticSolid, StepStats};
-pub use participant::{InterfaceMotion, SolidError, SolidParticipant};
+pub use participant::{InterfaceKinematics, ParticleModel, SolidError};
 pub use rigid::RigidBody;
 pub use state::SolidModelState;
 
@@ -40,7 +40,7 @@ pub fn build_solid(
     mesh: TriMesh,
     interface_nodes: Vec<usize>,
     config: SolidConfig,
-) -> Result<Box<dyn SolidParticipant>, SolidError> {
+) -> Result<Box<dyn ParticleModel>, SolidError> {
     Ok(match config.material {
         MaterialModel::Rigid => Box::new(RigidBody::new(mesh, interface_nodes, &config)?),
         _ => Box::new(HyperelasticSolid::new(mesh, interface_nodes, config)?),

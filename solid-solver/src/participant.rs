@@ -1,4 +1,5 @@
-//! The one interface every particle model offers the coupler adapters (contracts.md).
+//! The one interface every particle model offers the coupler adapters (the participant
+//! protocol: `docs/architecture.md`).
 
 use serde::{Deserialize, Serialize};
 
@@ -44,7 +45,7 @@ impl std::error::Error for SolidError {}
 
 /// Interface kinematics returned by a solid step, in interface order.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct InterfaceMotion {
+pub struct InterfaceKinematics {
     /// Displacement from the reference configuration (m).
     pub displacement: Vec<[f64; 2]>,
     /// Velocity ∂w/∂t (m/s).
@@ -71,7 +72,7 @@ pub(crate) fn check_interface_input(
     Ok(())
 }
 
-/// Checks a damping vector for [`SolidParticipant::set_interface_damping`].
+/// Checks a damping vector for [`ParticleModel::set_interface_damping`].
 pub(crate) fn check_damping(damping: &[[f64; 2]], n_interface: usize) -> Result<(), SolidError> {
     if damping.len() != n_interface {
         return Err(SolidError::Config(format!(
@@ -98,7 +99,7 @@ pub(crate) fn check_damping(damping: &[[f64; 2]], n_interface: usize) -> Result<
 /// converged. `solve_step` always integrates from the last accepted state, so
 /// repeated calls in a window are independent of each other (the previous
 /// iterate is only used as Newton's initial guess).
-pub trait SolidParticipant: Send {
+pub trait ParticleModel: Send {
     /// Model name for logs.
     fn model_name(&self) -> String;
     /// Solid mesh node indices of the interface, in interface order.
@@ -115,10 +116,10 @@ pub trait SolidParticipant: Send {
         &mut self,
         dt: f64,
         interface_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError>;
+    ) -> Result<InterfaceKinematics, SolidError>;
     /// Robin–Neumann coupling: the lumped interface damping `α` (N s/m per unit depth, per
     /// interface node and component, interface order, ≥ 0) that
-    /// [`SolidParticipant::solve_step_robin`] applies. Default: not supported (error).
+    /// [`ParticleModel::solve_step_robin`] applies. Default: not supported (error).
     fn set_interface_damping(&mut self, _damping: &[[f64; 2]]) -> Result<(), SolidError> {
         Err(SolidError::Config(format!(
             "interface_condition: the {} model does not support the Robin–Neumann interface \
@@ -126,20 +127,20 @@ pub trait SolidParticipant: Send {
             self.model_name()
         )))
     }
-    /// Like [`SolidParticipant::solve_step`], with the Robin interface condition
+    /// Like [`ParticleModel::solve_step`], with the Robin interface condition
     /// `σₛn + α vₛ = f + f_R`: the implicit damping force `−α vₛ` of the solid's own
     /// end-of-window interface velocity (its time integrator's `∂vₛ/∂w` in the tangent) and
     /// the Robin force `robin_forces` (N/m per interface node, `= α v_k` from the coupler) are
     /// added at the end of the step. Neither enters the load history nor the (Newmark)
     /// initial acceleration, so when the coupling converges (`vₛ = v_k`) the step is
-    /// exactly the Dirichlet–Neumann one. Requires [`SolidParticipant::set_interface_damping`].
+    /// exactly the Dirichlet–Neumann one. Requires [`ParticleModel::set_interface_damping`].
     /// Default: not supported (error).
     fn solve_step_robin(
         &mut self,
         _dt: f64,
         _interface_forces: &[[f64; 2]],
         _robin_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         Err(SolidError::Config(format!(
             "interface_condition: the {} model does not support the Robin–Neumann interface \
              condition; use dirichlet_neumann",

@@ -25,7 +25,7 @@
 
 use crate::config::SolidConfig;
 use crate::kinematics::{History, TimeIntegration};
-use crate::participant::{InterfaceMotion, SolidError, SolidParticipant};
+use crate::participant::{InterfaceKinematics, ParticleModel, SolidError};
 use fem_kernel::element::P2Element;
 use fem_kernel::mesh::TriMesh;
 use tracing::debug;
@@ -336,9 +336,9 @@ impl RigidBody {
     }
 
     /// The interface motion of a solved state (node-wise kinematics).
-    fn interface_motion(st: &RigidState) -> InterfaceMotion {
+    fn interface_motion(st: &RigidState) -> InterfaceKinematics {
         let pairs = |x: &[f64]| x.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
-        InterfaceMotion {
+        InterfaceKinematics {
             displacement: pairs(&st.w.u),
             velocity: pairs(&st.w.v),
         }
@@ -353,7 +353,7 @@ impl RigidBody {
     }
 }
 
-impl SolidParticipant for RigidBody {
+impl ParticleModel for RigidBody {
     fn model_name(&self) -> String {
         "rigid body".into()
     }
@@ -376,7 +376,7 @@ impl SolidParticipant for RigidBody {
         &mut self,
         dt: f64,
         interface_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(SolidError::Config(format!(
                 "dt: the time step must be positive and finite (s), got {dt}"
@@ -407,7 +407,7 @@ impl SolidParticipant for RigidBody {
         dt: f64,
         interface_forces: &[[f64; 2]],
         robin_forces: &[[f64; 2]],
-    ) -> Result<InterfaceMotion, SolidError> {
+    ) -> Result<InterfaceKinematics, SolidError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(SolidError::Config(format!(
                 "dt: the time step must be positive and finite (s), got {dt}"

@@ -1,5 +1,5 @@
 //! The state of a particle model between two windows, for checkpoints (restart without
-//! replay): [`crate::SolidParticipant::export_state`] and `import_state`.
+//! replay): [`crate::ParticleModel::export_state`] and `import_state`.
 //!
 //! Stored per model: the accepted state (displacement, velocity, acceleration, pressure, the
 //! external load, time) and the history the next step reads (the last increment of the

@@ -60,7 +60,7 @@ fn norm(a: &[[f64; 2]]) -> f64 {
         .sqrt()
 }
 
-fn fixed_point_check(label: &str, solid: &mut dyn SolidParticipant, alpha: &[[f64; 2]], tol: f64) {
+fn fixed_point_check(label: &str, solid: &mut dyn ParticleModel, alpha: &[[f64; 2]], tol: f64) {
     let (mesh, iface) = capsule();
     let dt = 2e-4;
     solid.set_interface_damping(alpha).unwrap();
@@ -174,7 +174,7 @@ fn damping_slows_a_driven_particle_and_new_damping_gets_a_new_tangent() {
     // halved: Newmark's dt v_n/2 coast from the accepted velocity remains.)
     let (nf, nd) = (norm(&free.velocity), norm(&damped.velocity));
     assert!(nd < 0.1 * nf, "damped {nd:e} vs free {nf:e} m/s");
-    let step = |m: &InterfaceMotion| -> Vec<[f64; 2]> {
+    let step = |m: &InterfaceKinematics| -> Vec<[f64; 2]> {
         iface
             .iter()
             .zip(&m.displacement)

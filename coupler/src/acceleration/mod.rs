@@ -11,12 +11,14 @@
 mod aitken;
 mod constant;
 mod iqn;
+mod kind;
 mod preconditioner;
 mod rigid;
 
 pub use aitken::{Aitken, AitkenConfig};
 pub use constant::ConstantRelaxation;
 pub use iqn::{IqnIls, IqnIlsConfig, IqnImvj, IqnImvjConfig};
+pub use kind::{AccelerationChoice, AccelerationKind};
 pub use preconditioner::{Preconditioner, PreconditionerKind};
 pub use rigid::{rigid_modes, RigidModeCorrection, RigidModeCorrectionConfig};
 
