@@ -16,10 +16,10 @@
 //!   [sim=2e-3]`: mean coupling iterations per window (and the first failure) for every
 //!   combination, `sim` simulated seconds (at most `max_windows` windows, default 20) each,
 //!   as a markdown table. Constant relaxation and Aitken's first factor are 0.5 here;
-//!   IQN-ILS is the scene's (what `cases::fsi::acceleration` builds).
+//!   IQN-ILS is the scene's (what `cases::system::config::acceleration` builds).
 //!
 //! What this probe measured for the unlearned IQN-ILS step
-//! (`cases::fsi::iqn_ils_unlearned_relaxation`), with the deformation modes'
+//! (`cases::system::config::iqn_ils_unlearned_relaxation`), with the deformation modes'
 //! Dirichlet–Neumann gain μ/(G0·dt):
 //! - Dirichlet–Neumann, fig. 7b (1e-3/(25 · 2e-4) = 0.2): only the rigid modes (gain ≈ dt·ξ/M,
 //!   ~40) need a small factor; deformation 0.5, rigid modes 0.05 took 9.1 coupling iterations
@@ -43,7 +43,7 @@ fn flat_lengths(reference: &[f64]) -> Vec<f64> {
 
 /// Fluid resistance per area of a few low modes of the particle (see the module docs).
 fn resistance(scene: &Scene) {
-    let built = cases::fsi::build(scene).expect("build");
+    let built = cases::system::build(scene).expect("build");
     let reference = built.coupler.reference_coords().to_vec();
     let n = reference.len() / 2;
     let ell = flat_lengths(&reference);
@@ -125,7 +125,7 @@ fn study_run(scene: &Scene, acc: &str, windows: usize) -> StudyCell {
     if acc == "iqn_ils_no_reuse" {
         s.coupling.time_windows_reused = 0;
     }
-    let mut built = cases::fsi::build(&s).expect("build");
+    let mut built = cases::system::build(&s).expect("build");
     // Constant relaxation and Aitken start at 0.5; the other kinds are the scene's.
     let relaxed = match acc {
         "constant" | "aitken" => acc.parse::<coupler::AccelerationKind>().ok().map(|k| {
@@ -285,7 +285,7 @@ fn main() {
         }
     }
     let t0 = Instant::now();
-    let mut built = cases::fsi::build(&scene).expect("build");
+    let mut built = cases::system::build(&scene).expect("build");
     built.coupler.set_repeatability_probe(probe);
     let extrap_after: usize = std::env::var("EXTRAP_AFTER")
         .ok()

@@ -1,44 +1,26 @@
-//! `cases`: scenes, the wiring of the ekfsi solvers to the coupler, outputs, and the `ekfsi`
-//! command-line program.
+//! `cases`: scenes, the wiring of the ekfsi solvers to the coupler, the runner, outputs, and
+//! the `ekfsi` command-line program. One directory a role; a module imports only from the
+//! roles above it in this table (no import cycles: `tests/module_graph.rs` checks):
 //!
-//! | module | what it holds |
+//! | module | role |
 //! |---|---|
-//! | [`scene`] | scene files (TOML, SI units), defaults, validation with field-naming messages |
-//! | [`effects`] | the effect vocabulary (DESIGN.md §6) and the effect report (Re, Ca, DEP ratio, 2a/d) |
-//! | [`shape`] | shape metrics from boundary nodes: centroid, long-axis angle, bend, stretch ratio |
-//! | [`plots`] | the pictures (plotters, PNG + SVG, shipped DejaVu font): charts on linear/log/twin axes, outlines in the channel, flow and field maps with colour bars, multi-panel figures |
-//! | [`output`] | atomic writes, CSV tables, run-folder rules (`--force`, `--resume`) |
-//! | [`runner`] | the time-window driver: retries with dt/2, checkpoints, progress, series.csv |
-//! | [`gmsh`] | a scene's Gmsh mesh file: check, read into fluid + particle meshes with the interface map, write |
-//! | [`library`] | the scenes shipped in `cases/scenes/` (one per seed figure member) |
-//! | [`batch`] | the members of a sweep, figure or study: one folder, run here or as a SLURM job array, collected into the command's tables |
-//! | [`members`] | a member's `run_summary.toml` and its status (ok, failed, missing, running), read in one place |
-//! | [`slurm`] | the job-array script, `sbatch`, and what `squeue` / `sacct` say about the tasks |
+//! | [`error`] | what a command returns when it does not succeed ([`error::CommandError`]) and the exit code of each outcome |
+//! | [`scene`] | scene files (TOML, SI units): schema, defaults, nearest-key diagnostics, per-section validation, derived quantities, the effect vocabulary and report, the shipped scenes |
+//! | [`adapters`] | the participant adapters, one per participant (fluid, solid — hyperelastic or rigid) |
+//! | [`outputs`] | what runs write and draw: files and CSV tables, pictures, VTU frames, shape metrics |
+//! | [`system`] | the build of a coupled system: scene → solver inputs, meshes (generated or Gmsh), the coupler |
+//! | [`run`] | the one runner and its time loop, the coupled system as a stepper, checkpoints, signals, the run log |
+//! | [`turek_hron`] | the Turek–Hron FSI benchmark (its own channel, flag and adapters) |
+//! | [`commands`] | the commands of `ekfsi` and the command line |
 
-pub mod batch;
-pub mod bench;
-pub mod checkpoint;
-pub mod cli;
-pub mod effects;
+pub mod adapters;
+pub mod commands;
 pub mod error;
-pub mod figures;
-pub mod fsi;
-pub mod gmsh;
-pub mod interrupt;
-pub mod library;
-pub mod members;
-pub mod output;
-pub mod plots;
-pub mod runlog;
-pub mod runner;
+pub mod outputs;
+pub mod run;
 pub mod scene;
-pub mod serve;
-pub mod shape;
-pub mod slurm;
-pub mod study;
-pub mod sweep;
+pub mod system;
 pub mod turek_hron;
-pub mod vtu;
 
 /// Testing aid: `EKFSI_STOP_AFTER_CHECKPOINTS=n` makes `ekfsi run` stop right after its n-th
 /// checkpoint without final outputs, as a killed run would leave its folder (for resume tests).

@@ -38,7 +38,7 @@
 //! mm at 5.41 Hz (paper 1.48 ± 34.38 at 5.3), drag 457.2 ± 25.7 N/m (457.3 ± 22.66), 7.6
 //! coupling iterations per window in the periodic state.
 //!
-//! Deviation from [`crate::fsi`]: the mesh motion here is the bare
+//! Deviation from [`crate::system`]: the mesh motion here is the bare
 //! [`HarmonicExtension`] (every outer boundary node fixed, no window, no remeshing), as the
 //! benchmark asks, and the fluid's interface has the extra cylinder nodes.
 
@@ -46,7 +46,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::error::CommandError;
-use crate::output;
+use crate::outputs::files;
 use coupler::participant::{InterfaceMotion, MeshMoveReport, ParticipantError};
 use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind};
 use fem_kernel::mesh::displaced;
@@ -67,7 +67,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use crate::fsi::{flat, lock, pairs, perr, SharedSolid, SolidSide};
+use crate::adapters::solid::{SharedSolid, SolidSide};
+use crate::adapters::{flat, lock, pairs, perr};
 
 /// Which benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -794,7 +795,7 @@ pub fn run_unsteady(
             write!(
                 f,
                 "{}",
-                output::header_line(&["t", "ux_a", "uy_a", "drag", "lift", "iterations"])
+                files::header_line(&["t", "ux_a", "uy_a", "drag", "lift", "iterations"])
             )
             .map_err(|e| e.to_string())?;
             Some(f)
@@ -941,7 +942,7 @@ pub fn benchmark_command(
                 if let Some(dir) = out {
                     let text = format!(
                         "{}{:.8e},{:.8e},{:.8e},{:.8e},{},{},{:.3}\n",
-                        output::header_line(&[
+                        files::header_line(&[
                             "ux_a",
                             "uy_a",
                             "drag",
@@ -961,7 +962,7 @@ pub fn benchmark_command(
                     if let Err(e) = std::fs::create_dir_all(dir)
                         .map_err(|e| e.to_string())
                         .and_then(|_| {
-                            output::atomic_write(&dir.join("fsi1.csv"), text.as_bytes())
+                            files::atomic_write(&dir.join("fsi1.csv"), text.as_bytes())
                                 .map_err(|e| e.to_string())
                         })
                     {

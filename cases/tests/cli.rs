@@ -8,7 +8,7 @@
 
 mod common;
 
-use cases::members::{RunStatus, RunSummaryFile};
+use cases::commands::members::{RunStatus, RunSummaryFile};
 use common::*;
 use std::path::Path;
 use std::process::Command;
@@ -375,7 +375,7 @@ fn short_coupled_run_writes_every_output() {
     for e in std::fs::read_dir(&r).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "png") {
-            let (w, h) = cases::plots::check_picture(&p).unwrap();
+            let (w, h) = cases::outputs::plots::check_picture(&p).unwrap();
             assert!(w >= 600 && h >= 300, "{}: {w} x {h}", p.display());
             pictures += 1;
         }
@@ -684,7 +684,7 @@ fn tiny_field_runs_to_its_end() {
         assert!(!low.contains("inf") && !low.contains("nan"), "{f}: {text}");
     }
     // coupling.csv states which residuals are absolute (zero reference norm).
-    let c = cases::output::read_csv(&dir.join("r").join("coupling.csv")).unwrap();
+    let c = cases::outputs::files::read_csv(&dir.join("r").join("coupling.csv")).unwrap();
     let abs = c
         .column("residual_absolute")
         .expect("a residual_absolute column");

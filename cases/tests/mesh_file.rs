@@ -2,18 +2,19 @@
 //! meshes written to a `.msh` and read back give the same coupled run; order-1 files, particle
 //! nodes of their own, and the bad-file classes (exit code 2 with one line naming the field).
 
-use cases::fsi::{sizing, FsiStepper};
-use cases::gmsh::{
+use cases::run::runner::CoupledStepper;
+use cases::run::stepper::FsiStepper;
+use cases::scene::{Scene, DEFAULT_SCENE_TOML};
+use cases::system::config::sizing;
+use cases::system::gmsh::{
     load_channel_particle, parse_channel_particle, write_channel_particle,
     write_channel_particle_with,
 };
-use cases::runner::CoupledStepper;
-use cases::scene::{Scene, DEFAULT_SCENE_TOML};
 use fem_kernel::meshgen::{self, ChannelParticleMesh, ChannelSpec, ParticleShape, ParticleSpec};
 use std::path::PathBuf;
 
 fn shipped(name: &str) -> Scene {
-    cases::library::by_name(name)
+    cases::scene::library::by_name(name)
         .unwrap_or_else(|| panic!("shipped scene {name}"))
         .parse()
         .unwrap_or_else(|e| panic!("{e}"))
@@ -23,7 +24,7 @@ fn default_scene() -> Scene {
     Scene::from_toml_str(DEFAULT_SCENE_TOML).expect("default scene parses")
 }
 
-/// The generator's meshes of `scene` (the same call as `cases::fsi::build`).
+/// The generator's meshes of `scene` (the same call as `cases::system::build`).
 fn generated(scene: &Scene) -> ChannelParticleMesh {
     let p = &scene.particle;
     let spec = ParticleSpec {
@@ -174,7 +175,7 @@ fn order_one_and_unshared_interface_nodes() {
 /// only the particle's node numbering differs (interface vertices first in the file mesh), which
 /// changes the order of the solid's sparse assembly and factorisation, i.e. round-off only. The
 /// boundary and mean velocity agree to 1e-10 relative (measured: see the report in the docs of
-/// `cases::gmsh`), far below the coupling tolerance.
+/// `cases::system::gmsh`), far below the coupling tolerance.
 #[test]
 fn default_scene_from_file_matches_generator() {
     let scene = default_scene();
@@ -346,7 +347,7 @@ fn regenerate_shipped_example_mesh() {
 /// column's range, far below the coupling tolerance 1e-4 of the displacement increment.
 #[test]
 fn remeshing_on_a_file_mesh_matches_generator() {
-    use cases::study::{quick, run_watched, with_resolution};
+    use cases::commands::study::{quick, run_watched, with_resolution};
     let s = with_resolution(
         &quick(&shipped("fig10b_e30"), 20e-3, 1e-3),
         0.4e-6,

@@ -54,7 +54,7 @@ fn coupling_without_times(p: &Path) -> Vec<String> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     // Header cells are `name [unit]`: drop the stage wall times (`*_s`) by name.
     let keep: Vec<usize> = (0..header.len())
-        .filter(|&k| !cases::output::column_name(header[k]).ends_with("_s"))
+        .filter(|&k| !cases::outputs::files::column_name(header[k]).ends_with("_s"))
         .collect();
     assert!(keep.len() >= 8, "{header:?}");
     lines

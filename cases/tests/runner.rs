@@ -4,12 +4,12 @@
 //! `time.min_step` then a clear failure, step growing back after a retry, refusal to write a
 //! non-finite value, checkpoint + resume equality.
 
-use cases::output::FolderMode;
-use cases::runner::{
+use cases::outputs::files::FolderMode;
+use cases::run::runner::{
     run, CoupledStepper, FailureKind, RunError, RunOptions, WindowFailure, WindowReport,
 };
+use cases::scene::geometry::initial_outline;
 use cases::scene::Scene;
-use cases::shape;
 
 /// Rigid translation at `velocity` (m/s). Windows longer than `max_dt` fail (as a coupling
 /// that does not converge at large steps); from `poison_after` on, positions become NaN.
@@ -25,7 +25,7 @@ struct Translating {
 impl Translating {
     fn new(scene: &Scene, velocity: [f64; 2], max_dt: f64) -> Self {
         Translating {
-            reference: shape::initial_outline(scene, 64),
+            reference: initial_outline(scene, 64),
             t: 0.0,
             velocity,
             max_dt,
@@ -116,7 +116,7 @@ fn rows_at_output_times_with_exact_translation() {
     let mut st = Translating::new(&s, [3e-4, 0.0], 1.0);
     let sum = run(&s, &mut st, &opts(&out, FolderMode::New)).unwrap();
     // 0.25 ms is not a multiple of 0.1 ms: windows are clipped to land on output times.
-    let t = cases::output::read_csv(&out.join("series.csv")).unwrap();
+    let t = cases::outputs::files::read_csv(&out.join("series.csv")).unwrap();
     let times = t.column("t").unwrap();
     assert_eq!(times.len(), 5);
     for (k, tt) in times.iter().enumerate() {

@@ -123,7 +123,7 @@ fn coupling_without_times(p: &Path) -> Vec<String> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let keep: Vec<usize> = (0..header.len())
-        .filter(|&k| !cases::output::column_name(header[k]).ends_with("_s"))
+        .filter(|&k| !cases::outputs::files::column_name(header[k]).ends_with("_s"))
         .collect();
     lines
         .map(|l| {
@@ -156,8 +156,8 @@ fn error_lines(err: &str) -> Vec<&str> {
 
 fn stepper_state(dir: &Path, scene: &Path, folder: &str) -> Vec<u8> {
     let s = cases::scene::Scene::load(&dir.join(scene)).unwrap();
-    let b = cases::runner::checkpoint_stepper_bytes(&s, &dir.join(folder)).unwrap();
-    cases::fsi::checkpoint_without_wall_clock(&b).unwrap()
+    let b = cases::run::runner::checkpoint_stepper_bytes(&s, &dir.join(folder)).unwrap();
+    cases::run::stepper::checkpoint_without_wall_clock(&b).unwrap()
 }
 
 #[test]

@@ -7,7 +7,7 @@
 //! of this case are benign now; the bent-tip remesh failure is covered in
 //! `mesh-mover/tests/bent_tip_remesh.rs`.)
 //!
-//! Checked after every converged window by `cases::study::WatchedStepper`, and at the end:
+//! Checked after every converged window by `cases::commands::study::WatchedStepper`, and at the end:
 //! * the run reaches its end time, every window converged at the configured step (no retried
 //!   attempt; the runner never accepts an unconverged window), fewer iterations than the limit
 //!   in every window;
@@ -31,8 +31,8 @@
 
 mod common;
 
+use cases::commands::study::{quick, with_resolution, StudyRun};
 use cases::scene::Scene;
-use cases::study::{quick, with_resolution, StudyRun};
 use common::{assert_healthy, run_logged, scene};
 
 /// |θ| folded to the distance from the field axis (degrees, in [0, 90]).

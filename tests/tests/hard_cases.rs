@@ -1,5 +1,5 @@
 //! Hard cases stay stable (issue 8): each runs through the `cases` library to its end and is
-//! checked after every converged window by `cases::study::WatchedStepper`:
+//! checked after every converged window by `cases::commands::study::WatchedStepper`:
 //! * the run reaches its end time with every window converged at the configured step: no
 //!   attempt is retried (the runner never accepts an unconverged window and would retry a failed
 //!   attempt at dt/2; the forced-failure test asserts exactly its two forced retries);
@@ -14,8 +14,8 @@
 
 mod common;
 
+use cases::commands::study::{quick, with_resolution, StudyRun};
 use cases::scene::Scene;
-use cases::study::{quick, with_resolution, StudyRun};
 use common::{assert_healthy, scene};
 
 fn coarse(s: &Scene, end: f64, step: f64) -> Scene {

@@ -1,9 +1,9 @@
 //! The seed's figure trends (figs. 2–12 of the study in `seed/`) as assertions.
 //!
 //! Every run goes through the `cases` library: a shipped scene (`cases/scenes/*.toml`, embedded
-//! in `cases::library`) shortened with `cases::study::quick`, coarsened with
-//! `cases::study::with_resolution`, and run by the runner with the per-window watch
-//! (`cases::study::run_watched`). Coarse resolution (COARSE below) was chosen by measurement: at
+//! in `cases::scene::library`) shortened with `cases::commands::study::quick`, coarsened with
+//! `cases::commands::study::with_resolution`, and run by the runner with the per-window watch
+//! (`cases::commands::study::run_watched`). Coarse resolution (COARSE below) was chosen by measurement: at
 //! 4 ms of the fig. 7b scene it gives bend 0.1835 against 0.1837 at the shipped resolution
 //! (particle spacing 0.15 µm, 2e-4 s), i.e. the trends asserted here (differences of 5 % and
 //! more between members) are far above the discretisation error (0.1 %).
@@ -13,8 +13,8 @@
 
 mod common;
 
+use cases::commands::study::{quick, with_resolution, StudyRun};
 use cases::scene::Scene;
-use cases::study::{quick, with_resolution, StudyRun};
 use common::scene;
 
 /// Particle spacing (m), far spacing (m), time step (s) of the coarse runs.
@@ -25,7 +25,7 @@ const COARSE: (f64, f64, f64) = (0.4e-6, 8e-6, 2.5e-4);
 /// dt/2, which costs more than starting there).
 fn coarse(s: &Scene, end: f64, every: f64) -> Scene {
     let q = quick(s, end, every);
-    let field = if s.effect_set().has(cases::effects::Effect::Electric) {
+    let field = if s.effect_set().has(cases::scene::effects::Effect::Electric) {
         s.field_strength()
     } else {
         0.0

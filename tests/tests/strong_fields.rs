@@ -13,7 +13,7 @@
 
 mod common;
 
-use cases::study::quick;
+use cases::commands::study::quick;
 use common::{assert_healthy, run_logged, scene};
 
 fn first_3_ms(name: &str) {

@@ -23,9 +23,9 @@
 
 mod common;
 
-use cases::effects::Effect;
+use cases::commands::study::{quick, StudyRun};
+use cases::scene::effects::Effect;
 use cases::scene::{ParticleShape, Scene, SolidIntegrator, SolidModel};
-use cases::study::{quick, StudyRun};
 use common::{run_logged, scene};
 
 fn u0(s: &Scene) -> f64 {

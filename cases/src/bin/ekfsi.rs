@@ -1,3 +1,3 @@
 fn main() {
-    std::process::exit(cases::cli::main());
+    std::process::exit(cases::commands::cli::main());
 }

@@ -1,15 +1,15 @@
 //! Helpers shared by the integration tests that run shipped scenes through the `cases` library
 //! (`seed_trends.rs`, `hard_cases.rs`, `alignment.rs`): load a scene, run it with the
-//! per-window watch (`cases::study::run_watched`) into a scratch folder with a one-line log,
+//! per-window watch (`cases::commands::study::run_watched`) into a scratch folder with a one-line log,
 //! and the health checks of issue 8's hard cases.
 #![allow(dead_code)] // each test file uses its own subset
 
-use cases::library::by_name;
+use cases::commands::study::{run_watched, StudyRun};
+use cases::scene::library::by_name;
 use cases::scene::Scene;
-use cases::study::{run_watched, StudyRun};
 use std::path::PathBuf;
 
-/// A shipped scene (`cases/scenes/NAME.toml`, embedded in `cases::library`).
+/// A shipped scene (`cases/scenes/NAME.toml`, embedded in `cases::scene::library`).
 pub fn scene(name: &str) -> Scene {
     by_name(name)
         .unwrap_or_else(|| panic!("shipped scene {name} exists"))

@@ -3,6 +3,7 @@
 //!
 //! | module | what it draws |
 //! |---|---|
+//! | [`render`] | one picture written as PNG and SVG; a PNG read back for checks |
 //! | [`style`] | the one style sheet: font (DejaVu Sans, compiled in), sizes, palette, colour maps, tick labels |
 //! | [`charts`] | line/marker charts on linear or log axes with an optional right (twin) axis; particle outlines in the channel; multi-panel figures with a legend beside the panels, never over data |
 //! | [`fields`] | flow pictures (u_x colour map with streamlines) and scalar fields (|E| with DEP force arrows), each with a ticked colour bar |
@@ -12,6 +13,7 @@
 
 pub mod charts;
 pub mod fields;
+pub mod render;
 pub mod style;
 
 pub use charts::{
@@ -22,100 +24,13 @@ pub use fields::{
     flow_field_picture, flow_field_picture_nodal, rasterise, scalar_field_picture,
     scalar_field_picture_nodal, FieldPicture, PixelGrid,
 };
+pub use render::{check_picture, encode_png, svg_path};
 pub use style::{time_label, ColourMap, COOLWARM, VIRIDIS};
-
-use plotters::coord::Shift;
-use plotters::prelude::*;
-use std::path::{Path, PathBuf};
-
-/// Something drawable on any plotters backend.
-pub(crate) trait Draw {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
-}
-
-pub(crate) fn de<E: std::fmt::Debug>(e: E) -> String {
-    format!("drawing failed: {e:?}")
-}
-
-/// The SVG twin of a picture path (`x.png` → `x.svg`).
-pub fn svg_path(png: &Path) -> PathBuf {
-    png.with_extension("svg")
-}
-
-/// Draws `pic` at `size` pixels into `png` and its SVG twin, each written atomically.
-pub(crate) fn render<P: Draw>(png: &Path, size: (u32, u32), pic: &P) -> Result<(), String> {
-    style::ensure_font();
-    let t0 = std::time::Instant::now();
-    let (w, h) = size;
-    let mut buf = vec![255u8; (w as usize) * (h as usize) * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        root.fill(&style::WHITE).map_err(de)?;
-        pic.draw(&root)?;
-        root.present().map_err(de)?;
-    }
-    let drawn = t0.elapsed().as_secs_f64();
-    let bytes = encode_png(&buf, w, h).map_err(|e| format!("{}: {e}", png.display()))?;
-    crate::output::atomic_write(png, &bytes)?;
-    let encoded = t0.elapsed().as_secs_f64();
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&style::WHITE).map_err(de)?;
-        pic.draw(&root)?;
-        root.present().map_err(de)?;
-    }
-    crate::output::atomic_write(&svg_path(png), svg.as_bytes())?;
-    tracing::debug!(
-        png_draw_s = drawn,
-        png_encode_s = encoded - drawn,
-        svg_s = t0.elapsed().as_secs_f64() - encoded,
-        svg_bytes = svg.len(),
-        "rendered {}",
-        png.display()
-    );
-    Ok(())
-}
-
-/// PNG bytes of an RGB buffer.
-pub fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-        wr.write_image_data(rgb).map_err(|e| e.to_string())?;
-    }
-    Ok(out)
-}
-
-/// Checks that `png` is a decodable PNG and its SVG twin a complete SVG document; returns
-/// the PNG's size (for tests and `ekfsi` self-checks).
-pub fn check_picture(png: &Path) -> Result<(u32, u32), String> {
-    let f = std::fs::File::open(png).map_err(|e| format!("{}: {e}", png.display()))?;
-    let dec = png::Decoder::new(f);
-    let mut r = dec
-        .read_info()
-        .map_err(|e| format!("{}: not a PNG ({e})", png.display()))?;
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r
-        .next_frame(&mut buf)
-        .map_err(|e| format!("{}: unreadable PNG ({e})", png.display()))?;
-    let svg = std::fs::read_to_string(svg_path(png))
-        .map_err(|e| format!("{}: {e}", svg_path(png).display()))?;
-    if !(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>")) {
-        return Err(format!(
-            "{}: not a complete SVG document",
-            svg_path(png).display()
-        ));
-    }
-    Ok((info.width, info.height))
-}
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     /// Every kind of picture is written as a decodable PNG and a complete SVG: a chart on
     /// twin axes, one on log axes, outlines in the channel, a multi-panel figure with a
@@ -142,8 +57,8 @@ mod tests {
                 std::env::temp_dir().join(format!("ekfsi-plots-{}", std::process::id()))
             });
         std::fs::create_dir_all(&dir).unwrap();
-        let o = crate::shape::place(
-            &crate::shape::capsule_outline(12e-6, 1e-6, 100),
+        let o = crate::scene::geometry::place(
+            &crate::scene::geometry::capsule_outline(12e-6, 1e-6, 100),
             [-20e-6, 0.0],
             90.0,
         );

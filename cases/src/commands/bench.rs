@@ -5,8 +5,8 @@
 //! and the ratio of a coupled window to it, peak resident memory.
 
 use crate::error::CommandError;
-use crate::output::{read_csv, FolderMode};
-use crate::runner::RunOptions;
+use crate::outputs::files::{read_csv, FolderMode};
+use crate::run::runner::RunOptions;
 use crate::scene::Scene;
 use std::time::Instant;
 
@@ -29,7 +29,7 @@ pub fn one_fluid_solve_seconds(scene: &Scene) -> Result<(f64, usize), String> {
     let mut times = Vec::new();
     let mut nodes = 0;
     for _ in 0..3 {
-        let built = crate::fsi::build(scene)?;
+        let built = crate::system::build(scene)?;
         nodes = built.fluid_nodes;
         let mut f = built.fluid.lock().unwrap_or_else(|p| p.into_inner());
         let n_if = f.reference_interface.len();
@@ -71,7 +71,7 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> Result<(), CommandError> {
         stop_after_checkpoints: None,
     };
     let t0 = Instant::now();
-    let summary = crate::fsi::run_scene(&scene, &opts)
+    let summary = crate::run::stepper::run_scene(&scene, &opts)
         .map_err(|e| CommandError::failed(format!("bench run: {e}")))?;
     let wall = t0.elapsed().as_secs_f64();
     let coupling = read_csv(&dir.join("coupling.csv")).ok();
@@ -159,9 +159,9 @@ impl PictureCost {
 /// and flow pictures once per `output.flow_field_times` entry, and the end-of-run pictures
 /// with as many outlines and series rows as the full run has.
 pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<PictureCost, String> {
-    use crate::runner::CoupledStepper;
+    use crate::run::runner::CoupledStepper;
     let t0 = Instant::now();
-    let mut st = crate::fsi::FsiStepper::new(scene)?;
+    let mut st = crate::run::stepper::FsiStepper::new(scene)?;
     let build_s = t0.elapsed().as_secs_f64();
     let fluid_nodes = st.built.fluid_nodes;
     let dt = scene.time.step;
@@ -191,28 +191,31 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
         std::env::temp_dir().join(format!("ekfsi-picture-bench-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let b = st.particle_boundary();
-    let c = crate::shape::centroid(&b);
+    let c = crate::outputs::shape::centroid(&b);
     let t1 = Instant::now();
     if scene.output.pictures {
         for &tf in &scene.output.flow_field_times {
-            crate::runner::draw_flow_pictures(&mut st, scene, tf, c, &dir)?;
+            crate::run::runner::draw_flow_pictures(&mut st, scene, tf, c, &dir)?;
         }
     }
     let flow_s = t1.elapsed().as_secs_f64();
     // The end-of-run pictures with the full run's number of outlines and series rows.
-    let outlines: Vec<crate::plots::LabelledOutline> = scene
+    let outlines: Vec<crate::outputs::plots::LabelledOutline> = scene
         .output
         .outline_times
         .iter()
         .enumerate()
-        .map(|(k, &to)| crate::plots::LabelledOutline {
-            label: crate::plots::time_label(to),
+        .map(|(k, &to)| crate::outputs::plots::LabelledOutline {
+            label: crate::outputs::plots::time_label(to),
             points: b.iter().map(|p| [p[0] + 1e-7 * k as f64, p[1]]).collect(),
         })
         .collect();
-    let mut series = crate::output::CsvTable::new(&crate::runner::SERIES_HEADER);
+    let mut series = crate::outputs::files::CsvTable::new(&crate::run::runner::SERIES_HEADER);
     let v = st.mean_velocity();
-    for (k, to) in crate::runner::output_times(scene).into_iter().enumerate() {
+    for (k, to) in crate::run::runner::output_times(scene)
+        .into_iter()
+        .enumerate()
+    {
         let s = k as f64 * 1e-3;
         series.push(vec![
             to,
@@ -229,7 +232,7 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
     }
     let t2 = Instant::now();
     if scene.output.pictures {
-        crate::runner::draw_run_pictures(scene, &outlines, &series, &dir)?;
+        crate::run::runner::draw_run_pictures(scene, &outlines, &series, &dir)?;
     }
     let final_s = t2.elapsed().as_secs_f64();
     st.built.coupler.shutdown();

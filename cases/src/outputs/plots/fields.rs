@@ -8,8 +8,8 @@
 //! of its own bounding box), so a picture costs O(pixels + elements) and never a point search
 //! per pixel; streamlines are then traced in the sampled grid.
 
+use super::render::{de, render, Draw};
 use super::style::{self, ColourMap, BLACK, FONT, GREY};
-use super::{de, render, Draw};
 use fem_kernel::locate::{invert_p2_map, outside_measure, p2_element_bbox, INSIDE_TOLERANCE};
 use fem_kernel::mesh::{TriMesh, EDGE_CORNERS};
 use plotters::coord::Shift;

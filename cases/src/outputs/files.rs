@@ -343,7 +343,7 @@ mod tests {
     /// `cases/README.md` lists every column of [`COLUMN_UNITS`] with the same unit.
     #[test]
     fn readme_lists_every_column_with_its_unit() {
-        let readme = include_str!("../README.md");
+        let readme = include_str!("../../README.md");
         for (name, unit, _) in COLUMN_UNITS {
             let tick = format!("`{name}`");
             let row = readme
@@ -363,7 +363,7 @@ mod tests {
     /// Every column of series.csv and coupling.csv has a unit.
     #[test]
     fn run_tables_have_units_for_every_column() {
-        let t = crate::runner::csv_headers();
+        let t = crate::run::runner::csv_headers();
         for (file, cols) in t {
             for c in cols {
                 assert!(

@@ -1,22 +1,24 @@
 //! VTU frames of a coupled run (via `fem_kernel::vtk`): fluid (u m/s, p Pa, φ V, |E| V/m) on the
 //! current fluid mesh, solid (displacement m, pressure Pa) on the deformed particle mesh.
 
-use crate::fsi::FsiStepper;
-use crate::runner::FrameFiles;
+use crate::adapters::fluid::FluidSide;
+use crate::adapters::solid::SolidSide;
 use fem_kernel::vtk::{p1_to_nodes, write_vtu, PointData};
 use std::path::Path;
 
-/// Writes `fluid_NNNNN.vtu` and `solid_NNNNN.vtu` into `dir/vtu/`.
-pub fn write_frames(stepper: &FsiStepper, dir: &Path, index: usize) -> Result<FrameFiles, String> {
+/// Writes `fluid_NNNNN.vtu` and `solid_NNNNN.vtu` into `dir/vtu/`; returns (collection name,
+/// file name relative to `dir`) of each.
+pub fn write_frames(
+    fluid: &FluidSide,
+    solid: &SolidSide,
+    dir: &Path,
+    index: usize,
+) -> Result<Vec<(String, String)>, String> {
     let sub = dir.join("vtu");
     std::fs::create_dir_all(&sub).map_err(|e| format!("cannot create '{}': {e}", sub.display()))?;
     let mut files = Vec::new();
     {
-        let f = stepper
-            .built
-            .fluid
-            .lock()
-            .unwrap_or_else(|p| p.into_inner());
+        let f = fluid;
         let mesh = f.solver.mesh();
         let u = f.solver.velocity();
         let p = p1_to_nodes(mesh, &f.solver.pressure()).map_err(|e| e.to_string())?;
@@ -50,11 +52,7 @@ pub fn write_frames(stepper: &FsiStepper, dir: &Path, index: usize) -> Result<Fr
         files.push(("fluid".to_string(), name));
     }
     {
-        let s = stepper
-            .built
-            .solid
-            .lock()
-            .unwrap_or_else(|p| p.into_inner());
+        let s = solid;
         let d = s.model.displacement();
         let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &d);
         let mut data = vec![PointData::Vector {
@@ -79,5 +77,5 @@ pub fn write_frames(stepper: &FsiStepper, dir: &Path, index: usize) -> Result<Fr
             .map_err(|e| format!("{name}: {e}"))?;
         files.push(("solid".to_string(), name));
     }
-    Ok(FrameFiles { files })
+    Ok(files)
 }

@@ -101,7 +101,7 @@ static FONT_ONCE: Once = Once::new();
 /// Registers the shipped font with plotters (once per process).
 pub fn ensure_font() {
     FONT_ONCE.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        let bytes: &'static [u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
         if plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_err() {
             // The bytes are compiled in; a failure is a build defect, seen by the tests.
             tracing::error!("the shipped DejaVu Sans font could not be read");

@@ -2,8 +2,8 @@
 //! and channel views (particle outlines between the walls, equal scales), alone or as the
 //! panels of one figure. Legends sit in a strip right of the panels, so they never cover data.
 
+use super::render::{de, render, Draw};
 use super::style::{self, colour, BLACK, FONT, GREY, GRID, WHITE};
-use super::{de, render, Draw};
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;

@@ -13,7 +13,7 @@ pub struct ShippedScene {
 
 macro_rules! shipped {
     ($( $name:literal => $fig:expr ),* $(,)?) => {
-        &[ $( ShippedScene { name: $name, figure: $fig, toml: include_str!(concat!("../scenes/", $name, ".toml")) } ),* ]
+        &[ $( ShippedScene { name: $name, figure: $fig, toml: include_str!(concat!("../../scenes/", $name, ".toml")) } ),* ]
     };
 }
 

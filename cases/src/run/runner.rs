@@ -20,10 +20,12 @@
 //! controller proposes every next dt within `[time.min_step, time.max_step]`.
 //! Nothing non-finite is written: a non-finite metric stops the run with a message.
 
-use crate::output::{atomic_write, CsvTable, FolderMode, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
-use crate::plots::LabelledOutline;
+use crate::outputs::files::{
+    atomic_write, CsvTable, FolderMode, CHECKPOINT_FILE, RESOLVED_SCENE_FILE,
+};
+use crate::outputs::plots::LabelledOutline;
+use crate::outputs::shape::{self, Landmarks};
 use crate::scene::Scene;
-use crate::shape::{self, Landmarks};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -103,7 +105,7 @@ pub trait CoupledStepper {
         let boundary = self.particle_boundary();
         let cell = std::cell::RefCell::new(self);
         let vel = |x: [f64; 2]| cell.borrow_mut().fluid_velocity_at(x);
-        crate::plots::flow_field_picture(path, title, window, &vel, &boundary)?;
+        crate::outputs::plots::flow_field_picture(path, title, window, &vel, &boundary)?;
         Ok(true)
     }
     /// Draws the electric field picture (|E| map with DEP traction arrows, seed fig. 5b
@@ -309,7 +311,7 @@ pub fn run(
     stepper: &mut dyn CoupledStepper,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
+    crate::outputs::files::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
     let dir = opts.out.clone();
     let scene_toml = scene.to_toml();
     let times = output_times(scene);
@@ -327,7 +329,7 @@ pub fn run(
         attach_log(&dir, true);
         ck.runner
     } else {
-        crate::output::prepare_folder(&dir, opts.mode).map_err(RunError::Input)?;
+        crate::outputs::files::prepare_folder(&dir, opts.mode).map_err(RunError::Input)?;
         attach_log(&dir, false);
         atomic_write(&dir.join(RESOLVED_SCENE_FILE), scene_toml.as_bytes())
             .map_err(RunError::Failed)?;
@@ -370,7 +372,7 @@ pub fn run(
     let mut windows_this_run = 0usize;
     let failures_at_start = state.failures;
     while state.t < end - tol_t {
-        if crate::interrupt::requested() {
+        if crate::run::interrupt::requested() {
             bar.abandon();
             return Err(stop_on_signal(
                 scene,
@@ -599,7 +601,7 @@ fn write_checkpoint(
     };
     let bytes = bincode::serde::encode_to_vec(&ck, bincode::config::standard())
         .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?;
-    let bytes = crate::checkpoint::encode(scene_toml, &bytes);
+    let bytes = crate::run::checkpoint::encode(scene_toml, &bytes);
     atomic_write(&dir.join(CHECKPOINT_FILE), &bytes).map_err(RunError::Failed)?;
     // The partial series is useful while running.
     state
@@ -655,7 +657,7 @@ fn write_output_row(
         if !state.outline_times_done[k] && state.t + tol >= to {
             state.outline_times_done[k] = true;
             state.outlines.push(LabelledOutline {
-                label: crate::plots::time_label(state.t),
+                label: crate::outputs::plots::time_label(state.t),
                 points: b.clone(),
             });
         }
@@ -725,9 +727,13 @@ pub fn draw_flow_pictures<S: CoupledStepper + ?Sized>(
     let window = flow_window(scene, centroid);
     let name = format!("flow_t{:.3}ms.png", t * 1e3);
     let ename = format!("efield_t{:.3}ms.png", t * 1e3);
-    let etitle = format!("{}: |E|, {}", scene.title, crate::plots::time_label(t));
+    let etitle = format!(
+        "{}: |E|, {}",
+        scene.title,
+        crate::outputs::plots::time_label(t)
+    );
     stepper.electric_picture(&dir.join(&ename), &etitle, window)?;
-    let title = format!("{}: {}", scene.title, crate::plots::time_label(t));
+    let title = format!("{}: {}", scene.title, crate::outputs::plots::time_label(t));
     if !stepper.flow_picture(&dir.join(&name), &title, window)? {
         tracing::warn!("no fluid velocity available for the flow picture at t = {t}");
     }
@@ -743,7 +749,7 @@ pub fn draw_run_pictures(
     dir: &Path,
 ) -> Result<(), String> {
     if !outlines.is_empty() {
-        let mut csv = crate::output::header_line(&["outline", "t", "x", "y"]);
+        let mut csv = crate::outputs::files::header_line(&["outline", "t", "x", "y"]);
         for (k, o) in outlines.iter().enumerate() {
             let t = scene
                 .output
@@ -766,7 +772,7 @@ pub fn draw_run_pictures(
             .fold((f64::MAX, f64::MIN), |a, &x| (a.0.min(x), a.1.max(x)));
         let pad = 0.5 * scene.channel.height.min(scene.channel.length);
         let range = [(lo - 0.3 * pad).max(x0.min(lo)), hi + 0.3 * pad];
-        crate::plots::outlines_picture(
+        crate::outputs::plots::outlines_picture(
             &dir.join("outlines.png"),
             &scene.title,
             outlines,
@@ -780,7 +786,7 @@ pub fn draw_run_pictures(
             let y = series.column(name).unwrap_or_default();
             t.iter().zip(y).map(|(a, b)| [a * 1e3, b * scale]).collect()
         };
-        use crate::plots::{Axis, Chart, Series};
+        use crate::outputs::plots::{Axis, Chart, Series};
         let chart = |png: &str, y: Axis, y2: Option<Axis>, series: Vec<Series>| {
             let c = Chart {
                 title: scene.title.clone(),
@@ -790,11 +796,11 @@ pub fn draw_run_pictures(
                 series,
                 notes: Vec::new(),
             };
-            crate::plots::curves_picture(&dir.join(png), &c)
+            crate::outputs::plots::curves_picture(&dir.join(png), &c)
         };
         // One quantity per axis: θ, bend and D in three stacked panels over the same t.
         let panel = |y: &str, name: &str, k: usize| {
-            crate::plots::Panel::Chart(Chart {
+            crate::outputs::plots::Panel::Chart(Chart {
                 title: String::new(),
                 x: Axis::linear("t (ms)"),
                 y: Axis::linear(y),
@@ -803,9 +809,9 @@ pub fn draw_run_pictures(
                 notes: Vec::new(),
             })
         };
-        crate::plots::draw_figure(
+        crate::outputs::plots::draw_figure(
             &dir.join("angle_bend.png"),
-            &crate::plots::Figure {
+            &crate::outputs::plots::Figure {
                 title: scene.title.clone(),
                 panels: vec![
                     panel("θ (°)", "theta_deg", 0),
@@ -864,7 +870,7 @@ fn write_pvd_index(state: &RunnerState, dir: &Path) -> Result<(), RunError> {
 
 /// Sends the tracing log to the run folder's `ekfsi.log` (see `runlog.rs`).
 fn attach_log(dir: &Path, append: bool) {
-    if let Err(e) = crate::runlog::attach(dir, append) {
+    if let Err(e) = crate::run::runlog::attach(dir, append) {
         tracing::warn!("{e}");
     }
 }
@@ -878,7 +884,7 @@ fn stop_on_signal(
     state: &mut RunnerState,
     dir: &Path,
 ) -> RunError {
-    let sig = crate::interrupt::signal_name().unwrap_or("signal");
+    let sig = crate::run::interrupt::signal_name().unwrap_or("signal");
     tracing::warn!(
         t = state.t,
         window = state.window,
@@ -901,7 +907,7 @@ fn stop_on_signal(
 /// Reads `dir/checkpoint.bin` for `--resume`: magic number, format version and scene hash
 /// first (`checkpoint.rs`), each mismatch one line naming what differs.
 fn read_checkpoint(dir: &Path, scene_toml: &str) -> Result<Checkpoint, RunError> {
-    use crate::checkpoint::{check, first_difference, payload, HeaderError, FORMAT_VERSION};
+    use crate::run::checkpoint::{check, first_difference, payload, HeaderError, FORMAT_VERSION};
     let path = dir.join(CHECKPOINT_FILE);
     let bytes = std::fs::read(&path)
         .map_err(|e| RunError::Input(format!("--resume: cannot read checkpoint: {e}")))?;

@@ -14,14 +14,14 @@
 //! The local engine runs the members in this process (`jobs` at a time) and collects at once;
 //! the slurm engine submits one job array and `ekfsi collect DIR` collects later. Both run the
 //! same scene files into the same folders and collect them with the same code, so the tables
-//! are the same files. Member status comes from [`crate::members::member_status`].
+//! are the same files. Member status comes from [`crate::commands::members::member_status`].
 
+use crate::commands::members::{member_status, Evidence, MemberState, MemberStatus};
+use crate::commands::slurm::{self, SlurmOptions, LOG_DIR, SCRIPT_FILE};
 use crate::error::CommandError;
-use crate::members::{member_status, Evidence, MemberState, MemberStatus};
-use crate::output::{atomic_write, FolderMode, CHECKPOINT_FILE, RUN_SUMMARY_FILE};
-use crate::runner::{RunError, RunOptions};
+use crate::outputs::files::{atomic_write, FolderMode, CHECKPOINT_FILE, RUN_SUMMARY_FILE};
+use crate::run::runner::{RunError, RunOptions};
 use crate::scene::Scene;
-use crate::slurm::{self, SlurmOptions, LOG_DIR, SCRIPT_FILE};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -122,7 +122,7 @@ impl Manifest {
             format!(
                 "{}: {}",
                 path.display(),
-                crate::members::one_line(&e.to_string())
+                crate::commands::members::one_line(&e.to_string())
             )
         })?;
         let ok = match m.kind {
@@ -151,7 +151,7 @@ impl Manifest {
         atomic_write(
             &dir.join(MANIFEST_FILE),
             format!(
-                "# An ekfsi {} folder (cases/src/batch.rs); `ekfsi collect` reads this file.\n{body}",
+                "# An ekfsi {} folder (cases/src/commands/batch.rs); `ekfsi collect` reads this file.\n{body}",
                 self.kind.name()
             )
             .as_bytes(),
@@ -481,7 +481,7 @@ pub fn run_local(
                     quiet: quiet || jobs > 1,
                     stop_after_checkpoints: None,
                 };
-                match crate::members::run_recorded(&scenes[i], &opts) {
+                match crate::commands::members::run_recorded(&scenes[i], &opts) {
                     Ok(_) => eprintln!("member {}: done", names[i]),
                     Err(RunError::Input(m)) | Err(RunError::Failed(m)) => {
                         eprintln!("member {}: failed: {m}", names[i])

@@ -9,14 +9,14 @@
 //! / running with a one-line reason.
 
 use crate::error::{EXIT_FAILED, EXIT_SIGNAL};
-use crate::output::{read_csv, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
-use crate::runner::{RunError, RunOptions, RunSummary};
+use crate::outputs::files::{read_csv, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
+use crate::run::runner::{RunError, RunOptions, RunSummary};
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-pub use crate::output::RUN_SUMMARY_FILE;
+pub use crate::outputs::files::RUN_SUMMARY_FILE;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -74,7 +74,7 @@ impl RunSummaryFile {
 
     fn to_toml(&self) -> String {
         let body = toml::to_string(self).unwrap_or_default();
-        format!("# Written by `ekfsi run` when it exited (cases/src/members.rs documents the fields).\n{body}")
+        format!("# Written by `ekfsi run` when it exited (cases/src/commands/members.rs documents the fields).\n{body}")
     }
 }
 
@@ -91,24 +91,24 @@ pub fn one_line(s: &str) -> String {
 /// docs). A resumed run first removes the summary of the attempt it continues, so the folder
 /// never shows a stale outcome while it runs.
 pub fn run_recorded(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    run_recorded_with(scene, opts, crate::fsi::Remotes::default())
+    run_recorded_with(scene, opts, crate::system::Remotes::default())
 }
 
 /// [`run_recorded`] with participants in other processes (`ekfsi run --fluid-at|--solid-at`).
 pub fn run_recorded_with(
     scene: &Scene,
     opts: &RunOptions,
-    remotes: crate::fsi::Remotes,
+    remotes: crate::system::Remotes,
 ) -> Result<RunSummary, RunError> {
-    if opts.mode == crate::output::FolderMode::Resume {
+    if opts.mode == crate::outputs::files::FolderMode::Resume {
         // A checkpoint that cannot be resumed is bad input: refused before anything (the
         // folder's summary included) is touched.
-        crate::output::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
-        crate::runner::check_resume(scene, &opts.out)?;
+        crate::outputs::files::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
+        crate::run::runner::check_resume(scene, &opts.out)?;
         let _ = std::fs::remove_file(opts.out.join(RUN_SUMMARY_FILE));
     }
     let clock = Instant::now();
-    let result = crate::fsi::run_scene_with(scene, opts, remotes);
+    let result = crate::run::stepper::run_scene_with(scene, opts, remotes);
     if let Err(e) = write_run_summary(scene, &opts.out, &result, clock.elapsed().as_secs_f64()) {
         tracing::warn!("{e}");
         eprintln!("warning: {e}");
@@ -125,7 +125,7 @@ pub fn write_run_summary(
     elapsed: f64,
 ) -> Result<(), String> {
     let coupling = || read_csv(&dir.join("coupling.csv")).ok();
-    let mean = |t: &crate::output::CsvTable| {
+    let mean = |t: &crate::outputs::files::CsvTable| {
         t.column("iterations")
             .filter(|c| !c.is_empty())
             .map(|c| c.iter().sum::<f64>() / c.len() as f64)
@@ -197,7 +197,7 @@ pub fn write_run_summary(
         },
     };
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create '{}': {e}", dir.display()))?;
-    crate::output::atomic_write(&dir.join(RUN_SUMMARY_FILE), summary.to_toml().as_bytes())
+    crate::outputs::files::atomic_write(&dir.join(RUN_SUMMARY_FILE), summary.to_toml().as_bytes())
 }
 
 /// A member's status in a summary.

@@ -1,7 +1,7 @@
 //! `ekfsi.log` in the run folder: the tracing output of the process at info level (debug
 //! with `-v`, trace with `-vv`), independent of what stderr shows.
 //!
-//! The log layer is installed with the process's tracing subscriber ([`crate::cli`]); until the
+//! The log layer is installed with the process's tracing subscriber ([`crate::commands::cli`]); until the
 //! runner knows the run folder ([`attach`], after the folder is prepared) the lines are kept in
 //! memory, then written to the file first, so the log also holds the set-up (mesh, solvers).
 

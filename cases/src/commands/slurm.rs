@@ -8,7 +8,7 @@
 //! `--force`). The task's output goes to `logs/<member>.log`, ended by `ekfsi exit <code>`;
 //! SLURM's own messages (time limit, memory, cancel) to `logs/slurm-<job>_<task>.out`.
 
-use crate::members::TaskState;
+use crate::commands::members::TaskState;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -9,9 +9,11 @@
 //! it cannot listen on is bad input (exit 2, one line); a coupler that disconnects mid-run is
 //! exit 1 (its run folder has the checkpoint to resume from).
 
+use crate::adapters::fluid::SharedFluid;
+use crate::adapters::solid::SharedSolid;
 use crate::error::CommandError;
-use crate::fsi::{build_sides, scene_hash, SharedFluid, SharedSolid};
 use crate::scene::Scene;
+use crate::system::{build_sides, scene_hash};
 use coupler::transport::{accept_coupler, serve_fluid, serve_solid, Role};
 use std::io::Write;
 use std::net::TcpListener;

@@ -3,11 +3,11 @@
 //! exit code: 0 success, 1 a run that could not finish, 2 bad input (scene, flags, folder):
 //! nothing written, 130 stopped by a signal.
 
-use crate::effects::EffectReport;
 use crate::error::CommandError;
 pub use crate::error::{EXIT_FAILED, EXIT_INPUT};
-use crate::output::FolderMode;
-use crate::runner::RunOptions;
+use crate::outputs::files::FolderMode;
+use crate::run::runner::RunOptions;
+use crate::scene::report::EffectReport;
 use crate::scene::{Scene, DEFAULT_SCENE_TOML};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -22,7 +22,7 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// Where the members of a sweep, figure or study run (`cases/src/batch.rs`).
+/// Where the members of a sweep, figure or study run (`cases/src/commands/batch.rs`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct EngineArgs {
     /// local: here, two members at a time; slurm: one job array (`sbatch`), collected later
@@ -63,14 +63,14 @@ pub enum EngineName {
 
 impl EngineArgs {
     /// The batch engine options; `jobs`: members at once for the local engine.
-    pub fn options(&self, jobs: usize, quiet: bool) -> crate::batch::EngineOptions {
-        crate::batch::EngineOptions {
+    pub fn options(&self, jobs: usize, quiet: bool) -> crate::commands::batch::EngineOptions {
+        crate::commands::batch::EngineOptions {
             engine: match self.engine {
-                EngineName::Local => crate::batch::Engine::Local,
-                EngineName::Slurm => crate::batch::Engine::Slurm,
+                EngineName::Local => crate::commands::batch::Engine::Local,
+                EngineName::Slurm => crate::commands::batch::Engine::Slurm,
             },
             dry_run: self.dry_run,
-            slurm: crate::slurm::SlurmOptions {
+            slurm: crate::commands::slurm::SlurmOptions {
                 partition: self.partition.clone(),
                 time_limit: self.time_limit.clone(),
                 mem: self.mem.clone(),
@@ -118,7 +118,7 @@ pub enum Command {
         solid_at: Option<String>,
         /// Seconds to wait for one reply of a participant at an address before the run stops
         /// with a checkpoint (0: wait forever).
-        #[arg(long, value_name = "S", default_value_t = crate::fsi::DEFAULT_PEER_TIMEOUT_S)]
+        #[arg(long, value_name = "S", default_value_t = crate::system::DEFAULT_PEER_TIMEOUT_S)]
         peer_timeout: f64,
     },
     /// Serve one participant of a scene to an `ekfsi run --fluid-at|--solid-at` elsewhere (another
@@ -295,7 +295,7 @@ fn init_tracing(verbose: u8, run_log: bool) {
         };
         tracing_subscriber::fmt::layer()
             .with_ansi(false)
-            .with_writer(crate::runlog::make_writer())
+            .with_writer(crate::run::runlog::make_writer())
             .with_target(false)
             .with_filter(level)
     });
@@ -363,12 +363,12 @@ pub fn main() -> i32 {
 }
 
 /// The batch tables of each kind, for `ekfsi collect`.
-fn tables_of(kind: crate::batch::Kind) -> crate::batch::WriteTables {
-    use crate::batch::Kind;
+fn tables_of(kind: crate::commands::batch::Kind) -> crate::commands::batch::WriteTables {
+    use crate::commands::batch::Kind;
     match kind {
-        Kind::Sweep => crate::sweep::finish_batch,
-        Kind::Figure => crate::figures::finish_batch,
-        Kind::Study => crate::study::finish_batch,
+        Kind::Sweep => crate::commands::sweep::finish_batch,
+        Kind::Figure => crate::commands::figures::finish_batch,
+        Kind::Study => crate::commands::study::finish_batch,
     }
 }
 
@@ -381,16 +381,18 @@ fn command(command: Command) -> Result<(), CommandError> {
             show,
         } => {
             if list {
-                for s in crate::library::SCENES {
+                for s in crate::scene::library::SCENES {
                     let title = s.parse().map(|x| x.title).unwrap_or_default();
                     println!("{:<28} {}", s.name, title);
                 }
             } else if let Some(name) = show {
-                match crate::library::by_name(&name) {
+                match crate::scene::library::by_name(&name) {
                     Some(s) => print!("{}", s.toml),
                     None => {
-                        let names: Vec<&str> =
-                            crate::library::SCENES.iter().map(|s| s.name).collect();
+                        let names: Vec<&str> = crate::scene::library::SCENES
+                            .iter()
+                            .map(|s| s.name)
+                            .collect();
                         let hint = crate::scene::nearest(&name, &names)
                             .map(|n| format!(" did you mean '{n}'?"))
                             .unwrap_or_default();
@@ -433,7 +435,7 @@ fn command(command: Command) -> Result<(), CommandError> {
             } else {
                 FolderMode::New
             };
-            crate::output::check_folder(&out, mode).map_err(CommandError::input)?;
+            crate::outputs::files::check_folder(&out, mode).map_err(CommandError::input)?;
             if !(peer_timeout >= 0.0 && peer_timeout.is_finite()) {
                 return Err(CommandError::input(format!(
                     "--peer-timeout: seconds >= 0 expected, got {peer_timeout}"
@@ -441,11 +443,11 @@ fn command(command: Command) -> Result<(), CommandError> {
             }
             if mode == FolderMode::Resume {
                 // Refused before the participants are asked for anything.
-                crate::runner::check_resume(&s, &out)?;
+                crate::run::runner::check_resume(&s, &out)?;
             }
             // Participant processes: connected and checked (handshake) before the folder is
             // touched; a wrong address or peer is bad input.
-            let remotes = crate::fsi::connect_remotes(
+            let remotes = crate::system::connect_remotes(
                 &s,
                 fluid_at.as_deref(),
                 solid_at.as_deref(),
@@ -454,7 +456,7 @@ fn command(command: Command) -> Result<(), CommandError> {
             .map_err(CommandError::input)?;
             eprint!("{}", EffectReport::new(&s).to_text());
             // Ctrl-C / SIGTERM: stop at the next window boundary with a checkpoint (exit 130).
-            if let Err(e) = crate::interrupt::install() {
+            if let Err(e) = crate::run::interrupt::install() {
                 tracing::warn!("{e}");
             }
             let opts = RunOptions {
@@ -463,7 +465,9 @@ fn command(command: Command) -> Result<(), CommandError> {
                 quiet,
                 stop_after_checkpoints: crate::testing_stop_after(),
             };
-            report_run(crate::members::run_recorded_with(&s, &opts, remotes)?);
+            report_run(crate::commands::members::run_recorded_with(
+                &s, &opts, remotes,
+            )?);
             Ok(())
         }
         Command::Serve {
@@ -476,7 +480,7 @@ fn command(command: Command) -> Result<(), CommandError> {
                 ServeRole::Fluid => coupler::transport::Role::Fluid,
                 ServeRole::Solid => coupler::transport::Role::Solid,
             };
-            crate::serve::serve(role, &s, &listen)
+            crate::commands::serve::serve(role, &s, &listen)
         }
         Command::Sweep {
             scene,
@@ -491,8 +495,8 @@ fn command(command: Command) -> Result<(), CommandError> {
             if jobs.is_some() && engine.engine == EngineName::Slurm {
                 return Err(CommandError::input("--jobs is for the local engine; with --engine slurm, SLURM runs the array tasks as the partition allows"));
             }
-            let jobs = jobs.unwrap_or_else(crate::batch::default_jobs);
-            crate::sweep::sweep(&s, &vary, &out, force, &engine.options(jobs, quiet))
+            let jobs = jobs.unwrap_or_else(crate::commands::batch::default_jobs);
+            crate::commands::sweep::sweep(&s, &vary, &out, force, &engine.options(jobs, quiet))
         }
         Command::Figure {
             n,
@@ -501,12 +505,12 @@ fn command(command: Command) -> Result<(), CommandError> {
             end,
             quiet,
             engine,
-        } => crate::figures::figure(
+        } => crate::commands::figures::figure(
             n,
             out,
             force,
             end,
-            &engine.options(crate::batch::default_jobs(), quiet),
+            &engine.options(crate::commands::batch::default_jobs(), quiet),
         ),
         Command::Study {
             scene,
@@ -517,17 +521,17 @@ fn command(command: Command) -> Result<(), CommandError> {
             engine,
         } => {
             let s = Scene::load(&scene).map_err(CommandError::Input)?;
-            crate::study::study(&s, &refine, levels, end, &out, &engine.options(1, true))
+            crate::commands::study::study(&s, &refine, levels, end, &out, &engine.options(1, true))
         }
         Command::Collect {
             dir,
             retry_failed,
             jobs,
             quiet,
-        } => crate::batch::collect(
+        } => crate::commands::batch::collect(
             &dir,
             retry_failed,
-            jobs.unwrap_or_else(crate::batch::default_jobs),
+            jobs.unwrap_or_else(crate::commands::batch::default_jobs),
             quiet,
             tables_of,
         ),
@@ -544,17 +548,17 @@ fn command(command: Command) -> Result<(), CommandError> {
                 }
                 None => {
                     let mut v = Vec::new();
-                    for s in crate::library::SCENES {
+                    for s in crate::scene::library::SCENES {
                         v.push((s.name.to_string(), s.parse().map_err(CommandError::input)?));
                     }
                     v
                 }
             };
-            crate::bench::picture_bench(scenes, windows)
+            crate::commands::bench::picture_bench(scenes, windows)
         }
         Command::Bench { scene, end, .. } => {
             let s = load_scene(scene.as_deref()).map_err(CommandError::Input)?;
-            crate::bench::bench(s, end)
+            crate::commands::bench::bench(s, end)
         }
         Command::Benchmark {
             case,
@@ -567,7 +571,7 @@ fn command(command: Command) -> Result<(), CommandError> {
 }
 
 /// Prints a finished run's outcome (`done: …`).
-pub fn report_run(s: crate::runner::RunSummary) {
+pub fn report_run(s: crate::run::runner::RunSummary) {
     // The process's own wall time; a resumed run says where it resumed and what the
     // earlier processes spent before that point.
     let resumed = match s.resumed {

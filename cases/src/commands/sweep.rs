@@ -1,11 +1,11 @@
 //! `ekfsi sweep SCENE --vary key=v1,v2,...`: one member per value, one folder each plus
 //! `summary.csv`; run here in parallel where cores allow, or as one SLURM job array
-//! (`cases/src/batch.rs`).
+//! (`cases/src/commands/batch.rs`).
 
-use crate::batch::{EngineOptions, Kind, Manifest, SweepInfo};
+use crate::commands::batch::{EngineOptions, Kind, Manifest, SweepInfo};
+use crate::commands::members::{MemberState, MemberStatus};
 use crate::error::CommandError;
-use crate::members::{MemberState, MemberStatus};
-use crate::output::atomic_write;
+use crate::outputs::files::atomic_write;
 use crate::scene::Scene;
 use std::path::Path;
 
@@ -102,10 +102,10 @@ pub fn sweep(
         study: None,
         submissions: Vec::new(),
     };
-    crate::batch::start(manifest, &members, out, force, eng, finish_batch)
+    crate::commands::batch::start(manifest, &members, out, force, eng, finish_batch)
 }
 
-/// The sweep's tables for [`crate::batch`] ([`crate::batch::WriteTables`]).
+/// The sweep's tables for [`crate::commands::batch`] ([`crate::commands::batch::WriteTables`]).
 pub fn finish_batch(
     dir: &Path,
     m: &Manifest,
@@ -130,7 +130,7 @@ pub fn write_summary(
     folders: &[String],
     status: &[MemberStatus],
 ) -> Result<(), String> {
-    let mut csv = crate::output::header_line(&[
+    let mut csv = crate::outputs::files::header_line(&[
         key,
         "status",
         "t_end",
@@ -150,11 +150,11 @@ pub fn write_summary(
         let shown = matches!(st.state, MemberState::Ok | MemberState::Failed);
         let member = dir.join(folder);
         let last = shown
-            .then(|| crate::output::read_csv(&member.join("series.csv")).ok())
+            .then(|| crate::outputs::files::read_csv(&member.join("series.csv")).ok())
             .flatten()
             .and_then(|t| t.rows.last().cloned());
         let iters = shown
-            .then(|| crate::output::read_csv(&member.join("coupling.csv")).ok())
+            .then(|| crate::outputs::files::read_csv(&member.join("coupling.csv")).ok())
             .flatten()
             .and_then(|t| t.column("iterations"))
             .filter(|c| !c.is_empty())

@@ -8,20 +8,20 @@
 //!   the particle area drifts from its reference (an incompressible particle keeps it). It can
 //!   also be told to fail chosen window attempts, as a test hook for the runner's dt/2 retry.
 //! * [`study`]: a ladder of resolutions (particle spacing, time step or coupling tolerance,
-//!   refined by a fixed ratio per level, [`level_scenes`]) run as a batch (`cases/src/batch.rs`:
+//!   refined by a fixed ratio per level, [`level_scenes`]) run as a batch (`cases/src/commands/batch.rs`:
 //!   one level at a time here, or a SLURM job array); [`finish`] then takes the finest level
 //!   as reference plus a Richardson estimate, observed orders of U_p, θ and bend at the end
 //!   time, a CSV table, a printed table and a work–precision picture (log10 error versus log10
 //!   wall time), leaving out (and listing) levels that did not finish.
 
-use crate::batch::{EngineOptions, Kind, Manifest, StudyInfo};
+use crate::commands::batch::{EngineOptions, Kind, Manifest, StudyInfo};
+use crate::commands::members::MemberStatus;
 use crate::error::CommandError;
-use crate::fsi::FsiStepper;
-use crate::members::MemberStatus;
-use crate::output::{read_csv, CsvTable, FolderMode};
-use crate::runner::{
+use crate::outputs::files::{read_csv, CsvTable, FolderMode};
+use crate::run::runner::{
     self, CoupledStepper, FrameFiles, RunOptions, RunSummary, WindowFailure, WindowReport,
 };
+use crate::run::stepper::FsiStepper;
 use crate::scene::Scene;
 use std::path::Path;
 
@@ -253,7 +253,11 @@ pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result
             .collect::<Vec<_>>()
             .join("; "));
     }
-    if dir.exists() && !dir.join(crate::output::RESOLVED_SCENE_FILE).exists() {
+    if dir.exists()
+        && !dir
+            .join(crate::outputs::files::RESOLVED_SCENE_FILE)
+            .exists()
+    {
         std::fs::remove_dir_all(dir).map_err(|e| format!("'{}': {e}", dir.display()))?;
     }
     let mut stepper = WatchedStepper::new(scene)?;
@@ -391,7 +395,7 @@ pub fn level_scenes(
 /// and iterations from run_summary.toml.
 fn level_from_folder(dir: &Path, factor: f64, value: f64) -> Result<StudyLevel, String> {
     let series = read_csv(&dir.join("series.csv"))?;
-    let summary = crate::members::RunSummaryFile::read(dir)
+    let summary = crate::commands::members::RunSummaryFile::read(dir)
         .ok_or_else(|| format!("no run summary in '{}'", dir.display()))??;
     let col = |n: &str| series.column(n).unwrap_or_default();
     let last = |n: &str| col(n).last().copied().unwrap_or(f64::NAN);
@@ -531,10 +535,10 @@ pub fn study(
     eng.jobs = 1;
     eng.quiet = true;
     // An existing study folder is rerun, as before: no --force needed.
-    crate::batch::start(manifest, &members, out, true, &eng, finish_batch)
+    crate::commands::batch::start(manifest, &members, out, true, &eng, finish_batch)
 }
 
-/// The study's tables for [`crate::batch`] ([`crate::batch::WriteTables`]).
+/// The study's tables for [`crate::commands::batch`] ([`crate::commands::batch::WriteTables`]).
 pub fn finish_batch(
     dir: &Path,
     m: &Manifest,
@@ -559,7 +563,7 @@ pub fn finish(
     status: &[MemberStatus],
 ) -> Result<(), String> {
     let refine = Refine::parse(&info.refine)?;
-    let mut summary = crate::output::header_line(&[
+    let mut summary = crate::outputs::files::header_line(&[
         "level",
         "status",
         "factor",
@@ -600,7 +604,7 @@ pub fn finish(
         );
         rows.push(lv);
     }
-    crate::output::atomic_write(&out.join("summary.csv"), summary.as_bytes())?;
+    crate::outputs::files::atomic_write(&out.join("summary.csv"), summary.as_bytes())?;
     if rows.len() < 2 {
         return Err("fewer than two levels finished; nothing to compare".into());
     }
@@ -636,9 +640,9 @@ pub fn finish(
     // levels, on log axes.
     let mut curves = Vec::new();
     let markers = [
-        crate::plots::Marker::Circle,
-        crate::plots::Marker::Square,
-        crate::plots::Marker::Triangle,
+        crate::outputs::plots::Marker::Circle,
+        crate::outputs::plots::Marker::Square,
+        crate::outputs::plots::Marker::Triangle,
     ];
     for (m, name) in ["U_p", "θ", "bend"].iter().enumerate() {
         let pts: Vec<[f64; 2]> = table
@@ -662,20 +666,22 @@ pub fn finish(
                 Some(p) => format!("{name} (observed order {p:.2})"),
                 None => name.to_string(),
             };
-            curves.push(crate::plots::Series::line_markers(&label, pts, markers[m]).colour(m));
+            curves.push(
+                crate::outputs::plots::Series::line_markers(&label, pts, markers[m]).colour(m),
+            );
         }
     }
     if !curves.is_empty() {
         let png = out.join(format!("work_precision_{}.png", refine.name()));
-        let chart = crate::plots::Chart {
+        let chart = crate::outputs::plots::Chart {
             title: format!("{title}: refine {}", refine.name()),
-            x: crate::plots::Axis::log("wall time (s)"),
-            y: crate::plots::Axis::log("relative error against the finest level (–)"),
+            x: crate::outputs::plots::Axis::log("wall time (s)"),
+            y: crate::outputs::plots::Axis::log("relative error against the finest level (–)"),
             y2: None,
             series: curves,
             notes: vec!["θ errors relative to 90°".into()],
         };
-        crate::plots::curves_picture(&png, &chart)?;
+        crate::outputs::plots::curves_picture(&png, &chart)?;
         println!("wrote {} and {}", csv.display(), png.display());
     } else {
         println!("wrote {} (no nonzero errors to plot)", csv.display());

@@ -1,5 +1,5 @@
 //! `ekfsi figure N`: reproduce seed figure N (2–12) from the shipped scenes: run every member
-//! (two at a time where cores allow, or as a SLURM job array: `cases/src/batch.rs`) into
+//! (two at a time where cores allow, or as a SLURM job array: `cases/src/commands/batch.rs`) into
 //! `figureN/<member>/`, then draw the figure's picture `figureN/figN.png` from the members that
 //! finished and a summary `figureN/figure.csv` with every member's status.
 //!
@@ -14,11 +14,11 @@
 //! | 5, 8, 11, 12 | one channel panel per member with its outlines at the output times |
 //! | 9 | the flow-field pictures at 1, 2, 4, 12 ms (copied from the member folder) |
 
-use crate::batch::{EngineOptions, FigureInfo, Kind, Manifest};
+use crate::commands::batch::{EngineOptions, FigureInfo, Kind, Manifest};
+use crate::commands::members::{MemberState, MemberStatus};
 use crate::error::CommandError;
-use crate::library::{figure_scenes, ShippedScene};
-use crate::members::{MemberState, MemberStatus};
-use crate::output::{atomic_write, read_csv};
+use crate::outputs::files::{atomic_write, read_csv};
+use crate::scene::library::{figure_scenes, ShippedScene};
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
@@ -71,10 +71,10 @@ pub fn figure(
         study: None,
         submissions: Vec::new(),
     };
-    crate::batch::start(manifest, &members, &out, force, eng, finish_batch)
+    crate::commands::batch::start(manifest, &members, &out, force, eng, finish_batch)
 }
 
-/// The figure's tables and pictures for [`crate::batch`] ([`crate::batch::WriteTables`]).
+/// The figure's tables and pictures for [`crate::commands::batch`] ([`crate::commands::batch::WriteTables`]).
 pub fn finish_batch(
     dir: &Path,
     m: &Manifest,
@@ -103,7 +103,7 @@ pub fn finish(
     members: &[(String, Scene)],
     status: &[MemberStatus],
 ) -> Result<(), String> {
-    let mut csv = crate::output::header_line(&[
+    let mut csv = crate::outputs::files::header_line(&[
         "member",
         "status",
         "t_end",
@@ -194,14 +194,14 @@ fn member_outlines(dir: &Path) -> Vec<(f64, Vec<[f64; 2]>)> {
 /// What distinguishes the members of a figure, written as a paper would: the parameters
 /// (G₀, E, ζₚ, ζ_w, d, θ₀, DEP) whose values differ among `all`, for member `sc`.
 fn member_label(sc: &Scene, all: &[&Scene]) -> String {
-    use crate::effects::Effect;
+    use crate::scene::effects::Effect;
     let dep = |s: &Scene| s.effect_set().has(Effect::Dep);
     let g = |s: &Scene| s.solid.shear_modulus.unwrap_or(f64::INFINITY);
     let differs = |f: &dyn Fn(&Scene) -> f64| {
         all.iter()
             .any(|o| (f(o) - f(sc)).abs() > 1e-12 * f(sc).abs().max(1e-30))
     };
-    let t = crate::plots::style::tick_label;
+    let t = crate::outputs::plots::style::tick_label;
     let mut parts = Vec::new();
     if differs(&|s| g(s)) {
         parts.push(match sc.solid.shear_modulus {
@@ -240,7 +240,7 @@ fn member_label(sc: &Scene, all: &[&Scene]) -> String {
 /// G₀ down the rows and with/without DEP across (letters down the columns, a–c with DEP,
 /// d–f without); other outline figures go in order of G₀, E, |ζₚ|, then d descending.
 fn panel_order(n: u32, members: &[(String, Scene)]) -> (Vec<usize>, usize) {
-    use crate::effects::Effect;
+    use crate::scene::effects::Effect;
     let mut idx: Vec<usize> = (0..members.len()).collect();
     let key = |s: &Scene| {
         (
@@ -312,7 +312,7 @@ fn not_drawn_note(all: &[(String, Scene)], status: &[MemberStatus]) -> Vec<Strin
 }
 
 /// Draws figure `n` into `out` as `figN.png` + `figN.svg` in the seed figure's layout, with
-/// the one style sheet of [`crate::plots`]. A member that is not ok (failed, truncated,
+/// the one style sheet of [`crate::outputs::plots`]. A member that is not ok (failed, truncated,
 /// missing) is never drawn as data: its panel says "not drawn", its point is left out, and
 /// the picture names it (figure.csv says why).
 fn draw(
@@ -321,7 +321,7 @@ fn draw(
     status: &[MemberStatus],
     out: &Path,
 ) -> Result<(), String> {
-    use crate::plots::{
+    use crate::outputs::plots::{
         self, Axis, Chart, Figure, LabelledOutline, Marker, OutlineView, Panel, Series,
     };
     if !status.iter().any(|s| s.is_ok()) {
@@ -336,7 +336,7 @@ fn draw(
         .map(|((m, sc), _)| (m.clone(), sc.clone(), last_row(&out.join(m))))
         .collect();
     let col = |r: &[f64], name: &str| -> Option<f64> {
-        crate::runner::SERIES_HEADER
+        crate::run::runner::SERIES_HEADER
             .iter()
             .position(|c| *c == name)
             .and_then(|j| r.get(j).copied())
@@ -404,7 +404,7 @@ fn draw(
                     continue;
                 };
                 let p = [sc.field_strength() / 1e3, up / u0(sc)];
-                if sc.effect_set().has(crate::effects::Effect::Dep) {
+                if sc.effect_set().has(crate::scene::effects::Effect::Dep) {
                     dep.push(p)
                 } else {
                     nodep.push(p)
@@ -562,7 +562,7 @@ fn draw(
             if cropped {
                 fig_notes.push(format!(
                     "equal scales; the channel walls at y = ±{} µm lie outside the views",
-                    crate::plots::style::tick_label(0.5 * hmax * 1e6)
+                    crate::outputs::plots::style::tick_label(0.5 * hmax * 1e6)
                 ));
             }
             let fig = Figure {
@@ -583,7 +583,7 @@ fn draw(
                     .filter_map(|(name, sc, _)| {
                         let t = read_csv(&out.join(name).join("series.csv")).ok()?;
                         let (tt, th) = (t.column("t")?, t.column("theta_deg")?);
-                        let dep = sc.effect_set().has(crate::effects::Effect::Dep);
+                        let dep = sc.effect_set().has(crate::scene::effects::Effect::Dep);
                         let s = Series::line(
                             &member_label(sc, &scenes),
                             tt.iter().zip(th).map(|(a, b)| [a * 1e3, b]).collect(),
@@ -614,7 +614,7 @@ fn common_label(sc: &Scene, all: &[&Scene]) -> String {
         all.iter()
             .all(|o| (f(o) - f(sc)).abs() <= 1e-12 * f(sc).abs().max(1e-30))
     };
-    let t = crate::plots::style::tick_label;
+    let t = crate::outputs::plots::style::tick_label;
     let mut parts = Vec::new();
     if same(&|s| s.field_strength()) && sc.field_strength() > 0.0 {
         parts.push(format!("E = {} kV/m", t(sc.field_strength() / 1e3)));
