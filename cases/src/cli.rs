@@ -412,6 +412,9 @@ fn command(command: Command) -> Result<(), CommandError> {
             let s = Scene::load(&scene).map_err(CommandError::Input)?;
             println!("{}: ok — {}", scene.display(), s.title);
             print!("{}", EffectReport::new(&s).to_text());
+            for w in crate::advice::coupling_warnings(&s) {
+                println!("warning: {w}");
+            }
             Ok(())
         }
         Command::Run {
@@ -453,6 +456,9 @@ fn command(command: Command) -> Result<(), CommandError> {
             )
             .map_err(CommandError::input)?;
             eprint!("{}", EffectReport::new(&s).to_text());
+            for w in crate::advice::coupling_warnings(&s) {
+                eprintln!("warning: {w}");
+            }
             // Ctrl-C / SIGTERM: stop at the next window boundary with a checkpoint (exit 130).
             if let Err(e) = crate::interrupt::install() {
                 tracing::warn!("{e}");

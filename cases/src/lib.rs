@@ -15,6 +15,7 @@
 //! | [`members`] | a member's `run_summary.toml` and its status (ok, failed, missing, running), read in one place |
 //! | [`slurm`] | the job-array script, `sbatch`, and what `squeue` / `sacct` say about the tasks |
 
+pub mod advice;
 pub mod batch;
 pub mod bench;
 pub mod checkpoint;

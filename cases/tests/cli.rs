@@ -778,3 +778,62 @@ fn scene_prints_the_default_and_template_the_commented_one() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `ekfsi check` warns about coupling settings that diverge on a free particle (estimates:
+/// `cases/src/advice.rs`): explicit Dirichlet–Neumann (rigid-mode gain ≈ −42 at the default
+/// dt), explicit Robin–Neumann on a deformable particle, and constant relaxation 0.1 under
+/// Dirichlet–Neumann (error factor |1 − 0.1 (1 + 42)| ≈ 3.3); the default scene gets none.
+#[test]
+fn check_warns_about_diverging_coupling_settings() {
+    let dir = scratch("advice");
+    let t = template();
+    let cases: [(&str, String, &[&str]); 4] = [
+        ("default", t.clone(), &[]),
+        (
+            "explicit_dn",
+            set_line(
+                &set_line(&t, "scheme", "scheme = \"explicit\""),
+                "interface_condition",
+                "interface_condition = \"dirichlet_neumann\"",
+            ),
+            &[
+                "coupling.scheme = \"explicit\" with dirichlet_neumann",
+                "|g| ≥ 1",
+            ],
+        ),
+        (
+            "explicit_rn",
+            set_line(&t, "scheme", "scheme = \"explicit\""),
+            &["deformable free particle", "serial_implicit"],
+        ),
+        (
+            "constant_dn",
+            set_line(
+                &set_line(&t, "acceleration", "acceleration = \"constant\""),
+                "interface_condition",
+                "interface_condition = \"dirichlet_neumann\"",
+            ),
+            &[
+                "coupling.acceleration = \"constant\"",
+                "initial_relaxation <",
+            ],
+        ),
+    ];
+    for (name, text, expected) in cases {
+        let file = format!("{name}.toml");
+        std::fs::write(dir.join(&file), text).unwrap();
+        let o = ekfsi(&["check", &file], &dir);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let out = String::from_utf8_lossy(&o.stdout).to_string();
+        let coupling_warnings: Vec<&str> = out
+            .lines()
+            .filter(|l| l.starts_with("warning: coupling."))
+            .collect();
+        if expected.is_empty() {
+            assert!(coupling_warnings.is_empty(), "{name}: {out}");
+        }
+        for e in expected {
+            assert!(out.contains(e), "{name}: expected {e:?} in\n{out}");
+        }
+    }
+}

@@ -229,6 +229,10 @@ fn locally_better(q: &[f64], best: &[f64]) -> bool {
     a < b || (a == b && lexicographically_better(q, best))
 }
 
+/// Most accepted moves of one node at one step length in [`repair_curved_elements`] before
+/// the step is halved (a pattern search on a well-posed element needs a few).
+pub const MAX_MOVES_PER_STEP: usize = 64;
+
 /// What [`repair_curved_elements`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CurvedRepairReport {
@@ -264,6 +268,10 @@ pub struct CurvedRepairReport {
 /// quarter of the edge length has its tangent reversed at one end: no straight-sided
 /// element on it is valid, only curved interior edges can follow it, and the result
 /// stays poor (counted in [`CurvedRepairReport::n_poor_after`] when below `target`).
+///
+/// The work is bounded: per poor element at most 12 sweeps over its free nodes, and per node
+/// and step length at most [`MAX_MOVES_PER_STEP`] accepted moves over ⌈log₂ 250⌉ = 8 step
+/// lengths (0.25 h down to 1e-3 h).
 pub fn repair_curved_elements(mesh: &mut TriMesh, target: f64) -> CurvedRepairReport {
     let ne = mesh.elements.len();
     let n = mesh.nodes.len();
@@ -382,6 +390,12 @@ pub fn repair_curved_elements(mesh: &mut TriMesh, target: f64) -> CurvedRepairRe
                 };
                 let mut best = local(mesh);
                 let mut step = 0.25 * h;
+                // Accepted moves at the current step length: after
+                // MAX_MOVES_PER_STEP the step is halved as if no direction had helped.
+                // A hopeless element (a boundary edge whose P2 node has crossed its chord
+                // end, a tangled interface) can keep improving by just over the 1e-9
+                // threshold while its apex walks away, which without this bound never ends.
+                let mut moves_at_step = 0usize;
                 while step > 1e-3 * h {
                     let origin = mesh.nodes[k];
                     let origin_f: Vec<[f64; 2]> =
@@ -412,8 +426,16 @@ pub fn repair_curved_elements(mesh: &mut TriMesh, target: f64) -> CurvedRepairRe
                             }
                             report.moves += 1;
                             moved = true;
+                            moves_at_step += 1;
+                            if moves_at_step >= MAX_MOVES_PER_STEP {
+                                step *= 0.5;
+                                moves_at_step = 0;
+                            }
                         }
-                        None => step *= 0.5,
+                        None => {
+                            step *= 0.5;
+                            moves_at_step = 0;
+                        }
                     }
                 }
             }
@@ -508,5 +530,40 @@ mod tests {
         let q = mesh_quality(&mesh);
         assert_eq!(q.n_inverted, 1);
         assert!(q.min_signed_area < 0.0);
+    }
+
+    /// A boundary edge whose P2 node has moved 1.7 edge lengths along its chord (as on a
+    /// tangled particle boundary) cannot be mended by moving interior nodes: the repair must
+    /// say so and stop, within the bound stated on [`repair_curved_elements`] (12 sweeps ×
+    /// free nodes × 8 step lengths × [`MAX_MOVES_PER_STEP`] per poor element).
+    #[test]
+    fn hopeless_boundary_edge_ends_with_bounded_work() {
+        let mut mesh = crate::meshgen::structured::rectangle([0.0, 0.0], 1.0, 1.0, 4, 4).unwrap();
+        let edge = mesh.boundary[1];
+        let [a, b, m] = edge.nodes;
+        let (pa, pb) = (mesh.nodes[a], mesh.nodes[b]);
+        let chord = [pb[0] - pa[0], pb[1] - pa[1]];
+        mesh.nodes[m] = [
+            0.5 * (pa[0] + pb[0]) + 1.7 * chord[0],
+            0.5 * (pa[1] + pb[1]) + 1.7 * chord[1] + 0.05,
+        ];
+        let inverted = |m: &TriMesh| {
+            (0..m.elements.len())
+                .filter(|&e| !(min_det_j_bound(&m.element_coords(e)) > 0.0))
+                .count()
+        };
+        let before = inverted(&mesh);
+        assert!(before >= 1);
+        let r = repair_curved_elements(&mut mesh, 0.1);
+        assert!(r.n_poor_before >= 1 && r.n_poor_after >= 1, "{r:?}");
+        assert!(
+            r.worst_after <= 0.0,
+            "the edge's element stays inverted: {r:?}"
+        );
+        // No valid element was inverted on the way.
+        assert!(inverted(&mesh) <= before, "{} > {before}", inverted(&mesh));
+        let free_nodes = mesh.nodes.len();
+        let bound = r.n_poor_before * 12 * free_nodes * 8 * MAX_MOVES_PER_STEP;
+        assert!(r.moves <= bound, "{} moves > bound {bound}", r.moves);
     }
 }

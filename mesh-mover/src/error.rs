@@ -19,6 +19,8 @@ pub enum MeshMotionError {
     Inverted { n_inverted: usize, detail: String },
     /// Field transfer failed.
     Transfer(String),
+    /// The particle boundary handed to the mover crosses itself: no fluid mesh fits it.
+    InterfaceCrossesItself(String),
 }
 
 impl std::fmt::Display for MeshMotionError {
@@ -38,6 +40,11 @@ impl std::fmt::Display for MeshMotionError {
                 "mesh mover: {n_inverted} fluid elements are inverted ({detail}); enable remeshing (quality.remesh = true) or reduce the time step"
             ),
             MeshMotionError::Transfer(s) => write!(f, "mesh mover: field transfer: {s}"),
+            MeshMotionError::InterfaceCrossesItself(s) => write!(
+                f,
+                "mesh mover: the particle boundary crosses itself ({s}); the solid state is not \
+                 physical: reduce the time step, or use an implicit coupling scheme"
+            ),
         }
     }
 }

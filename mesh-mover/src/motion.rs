@@ -272,6 +272,37 @@ pub struct RemeshReportSummary {
     pub seconds: f64,
 }
 
+/// The first pair of non-adjacent pieces of the interface polyline that cross, as text, or
+/// `None`. The polyline runs start → middle → end over every segment (the P2 edge drawn
+/// through its three nodes); O(n²) in the interface nodes, called only when the mesh is poor.
+fn boundary_crossing(positions: &[[f64; 2]], segments: &[[usize; 3]]) -> Option<String> {
+    let mut pieces: Vec<([f64; 2], [f64; 2])> = Vec::with_capacity(2 * segments.len());
+    for &[a, b, m] in segments {
+        pieces.push((positions[a], positions[m]));
+        pieces.push((positions[m], positions[b]));
+    }
+    let n = pieces.len();
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    // Pieces that share a node meet with an orientation of exactly 0 there, so only proper
+    // crossings count, whatever the order of the segments.
+    for i in 0..n {
+        for j in i + 1..n {
+            let ((p1, p2), (q1, q2)) = (pieces[i], pieces[j]);
+            let (d1, d2) = (orient(q1, q2, p1), orient(q1, q2, p2));
+            let (d3, d4) = (orient(p1, p2, q1), orient(p1, p2, q2));
+            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+                return Some(format!(
+                    "pieces {i} and {j} of its {n}-piece polyline cross near ({:.4e}, {:.4e}) m",
+                    p1[0], p1[1]
+                ));
+            }
+        }
+    }
+    None
+}
+
 fn interface_segments(
     mesh: &TriMesh,
     interface_nodes: &[usize],
@@ -528,6 +559,11 @@ impl MeshMotion {
         let mut fallback = None;
         let t_r = std::time::Instant::now();
         if poor {
+            // A boundary that crosses itself can be neither remeshed nor untangled (and the
+            // untangling search would only wander): fail the update, so the window fails.
+            if let Some(detail) = boundary_crossing(interface_positions, &self.interface_segments) {
+                return Err(MeshMotionError::InterfaceCrossesItself(detail));
+            }
             let inverted = self.quality.n_inverted > 0;
             if self.remesher.is_some() {
                 match self.remesh(interface_positions, dt) {
@@ -869,6 +905,31 @@ impl MeshMotion {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_square_does_not_cross_itself_a_bow_tie_does() {
+        // [start, end, middle] over the points of a unit square with edge midpoints.
+        let square = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [0.5, 0.0],
+            [1.0, 0.5],
+            [0.5, 1.0],
+            [0.0, 0.5],
+        ];
+        let segs = [[0, 1, 4], [1, 2, 5], [2, 3, 6], [3, 0, 7]];
+        assert_eq!(super::boundary_crossing(&square, &segs), None);
+        // Swap two corners: the loop 0 → 1 → 3 → 2 → 0 is a bow tie.
+        let mut bow = square;
+        bow.swap(2, 3);
+        bow[5] = [0.5, 0.5];
+        bow[7] = [0.5, 0.5 + 1e-3];
+        let crossing = super::boundary_crossing(&bow, &segs).expect("a bow tie crosses itself");
+        assert!(crossing.contains("cross"), "{crossing}");
+    }
+
     /// The coupler runs participants on their own threads.
     #[test]
     fn mesh_motion_is_send() {
