@@ -96,6 +96,22 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
             .map(|v| v.iter().sum::<f64>())
             .unwrap_or(f64::NAN)
     };
+    // U_p as `ekfsi study` takes it (mean centroid velocity over the run) and the final
+    // bend, printed to full precision so that two builds can be compared (issue 18: an
+    // optimisation must keep them to 1e-6 relative).
+    let series = read_csv(&dir.join("series.csv")).ok();
+    let col = |n: &str| {
+        series
+            .as_ref()
+            .and_then(|c| c.column(n))
+            .unwrap_or_default()
+    };
+    let (xs, ts) = (col("xc"), col("t"));
+    let up = match (xs.first(), xs.last(), ts.first(), ts.last()) {
+        (Some(x0), Some(x1), Some(t0), Some(t1)) if t1 > t0 => (x1 - x0) / (t1 - t0),
+        _ => f64::NAN,
+    };
+    let bend = col("bend").last().copied().unwrap_or(f64::NAN);
     let peak = crate::peak_memory_bytes()
         .map(|b| b as f64 / (1u64 << 20) as f64)
         .unwrap_or(f64::NAN);
@@ -129,6 +145,7 @@ pub fn bench(mut scene: Scene, end: Option<f64>) -> i32 {
         totals.join(" / ")
     );
     println!("| peak resident memory | {peak:.0} MiB |");
+    println!("| U_p (mean centroid velocity), final bend | {up:.10e} m/s, {bend:.10e} |");
     let _ = std::fs::remove_dir_all(&dir);
     0
 }

@@ -317,10 +317,12 @@ pub struct FluidSolverOptions {
     /// Stokes ordering: eliminate the pressure of each constrained vertex after a free
     /// edge node ([`crate::stokes::TaylorHoodDofs::saddle_groups`]) so that no LDLᵀ pivot
     /// is regularised and a solve needs no refinement step (fig. 7b: 6.6 instead of
-    /// ~15 ms per coupling iteration). Off by default: it changes the solution at
-    /// round-off level, and `tests/tests/hard_cases.rs`' G0 = 12.5 Pa / 30 kV/m case,
-    /// documented as sensitive to small perturbations near t = 1.7 ms, then inverts a
-    /// solid element there; the default keeps main's solutions bit for bit.
+    /// ~15 ms per coupling iteration). On by default (issue 18): the default scene's U_p
+    /// and bend are the same to 10 digits as without it. (It was off while the hard case
+    /// G0 = 12.5 Pa / 30 kV/m of `tests/tests/hard_cases.rs` ran the plain neo-Hookean law
+    /// with lagged geometry, where a round-off change inverted a solid element near
+    /// 1.7 ms; that case now runs the stabilised law with implicit geometry.) `false`:
+    /// node groups only, a few regularised pivots and one refinement step per solve.
     pub pair_constrained_pressures: bool,
     /// BDF1 steps taken before BDF2 (at least 1). A fluid on a mesh moved by a coupled solid
     /// takes `fem_kernel::bdf::INTERFACE_START_STEPS`, the start rule of the mesh velocity and
@@ -339,7 +341,7 @@ impl Default for FluidSolverOptions {
             nonlinear_tolerance: 1e-10,
             parallelism: fem_kernel::linsolve::Parallelism::Sequential,
             reuse_nonlinear_factor: true,
-            pair_constrained_pressures: false,
+            pair_constrained_pressures: true,
             bdf_start_steps: 1,
         }
     }
