@@ -133,6 +133,13 @@ pub fn coupling_warnings(scene: &Scene) -> Vec<String> {
                  iteration (gain {g:.3}); use initial_relaxation < {limit:.3e}, or \
                  acceleration = \"aitken\" / \"iqn_ils\""
             ));
+        } else if scene.solid.model.is_deformable() {
+            out.push(format!(
+                "coupling.acceleration = \"constant\" on a deformable free particle: the low \
+                 modes contract, but the short bending modes do not (in the README's coupling \
+                 table constant relaxation failed every window at dt = 1e-4 and 1e-5 s); use \
+                 acceleration = \"iqn_ils\""
+            ));
         }
     }
     out

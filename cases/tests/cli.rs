@@ -780,14 +780,16 @@ fn scene_prints_the_default_and_template_the_commented_one() {
 }
 
 /// `ekfsi check` warns about coupling settings that diverge on a free particle (estimates:
-/// `cases/src/advice.rs`): explicit Dirichlet–Neumann (rigid-mode gain ≈ −42 at the default
-/// dt), explicit Robin–Neumann on a deformable particle, and constant relaxation 0.1 under
-/// Dirichlet–Neumann (error factor |1 − 0.1 (1 + 42)| ≈ 3.3); the default scene gets none.
+/// `cases/src/advice.rs`): explicit Dirichlet–Neumann (estimated gain −42 on translation and
+/// −170 on the first bending mode at the default dt), explicit Robin–Neumann on a deformable
+/// particle, constant relaxation 0.1 under Dirichlet–Neumann (error factor
+/// |1 − 0.1 (1 + 170)| ≈ 16 per iteration) and under Robin–Neumann on a
+/// deformable particle (measured to fail, README coupling table); the default scene gets none.
 #[test]
 fn check_warns_about_diverging_coupling_settings() {
     let dir = scratch("advice");
     let t = template();
-    let cases: [(&str, String, &[&str]); 4] = [
+    let cases: [(&str, String, &[&str]); 5] = [
         ("default", t.clone(), &[]),
         (
             "explicit_dn",
@@ -817,6 +819,11 @@ fn check_warns_about_diverging_coupling_settings() {
                 "coupling.acceleration = \"constant\"",
                 "initial_relaxation <",
             ],
+        ),
+        (
+            "constant_rn",
+            set_line(&t, "acceleration", "acceleration = \"constant\""),
+            &["constant\" on a deformable free particle", "iqn_ils"],
         ),
     ];
     for (name, text, expected) in cases {
