@@ -5,7 +5,7 @@
 //! | module | role |
 //! |---|---|
 //! | [`error`] | what a command returns when it does not succeed ([`error::CommandError`]) and the exit code of each outcome |
-//! | [`scene`] | scene files (TOML, SI units): schema, defaults, nearest-key diagnostics, per-section validation, derived quantities, the effect vocabulary and report, the shipped scenes |
+//! | [`scene`] | scene files (TOML, SI units): schema, defaults, nearest-key diagnostics, per-section validation, derived quantities, the effect vocabulary and report, coupling advice, the shipped scenes |
 //! | [`adapters`] | the participant adapters, one per participant (fluid, solid — hyperelastic or rigid) |
 //! | [`outputs`] | what runs write and draw: files and CSV tables, pictures, VTU frames, shape metrics |
 //! | [`system`] | the build of a coupled system: scene → solver inputs, meshes (generated or Gmsh), the coupler |

@@ -9,6 +9,7 @@
 //! Coordinates: origin at the channel centre, x along the channel (inlet at x = −L/2, outlet at
 //! x = +L/2), y across it (walls at y = ±d/2).
 
+pub mod advice;
 pub mod diagnostics;
 pub mod effects;
 pub mod geometry;
