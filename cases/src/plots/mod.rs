@@ -94,11 +94,14 @@ pub fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
 /// the PNG's size (for tests and `ekfsi` self-checks).
 pub fn check_picture(png: &Path) -> Result<(u32, u32), String> {
     let f = std::fs::File::open(png).map_err(|e| format!("{}: {e}", png.display()))?;
-    let dec = png::Decoder::new(f);
+    let dec = png::Decoder::new(std::io::BufReader::new(f));
     let mut r = dec
         .read_info()
         .map_err(|e| format!("{}: not a PNG ({e})", png.display()))?;
-    let mut buf = vec![0; r.output_buffer_size()];
+    let size = r
+        .output_buffer_size()
+        .ok_or_else(|| format!("{}: PNG frame too large to decode", png.display()))?;
+    let mut buf = vec![0; size];
     let info = r
         .next_frame(&mut buf)
         .map_err(|e| format!("{}: unreadable PNG ({e})", png.display()))?;
