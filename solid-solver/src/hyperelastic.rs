@@ -57,7 +57,7 @@
 
 use crate::config::SolidConfig;
 use crate::kinematics::{HistoryRef, TimeIntegration};
-use crate::material::{cofactor, det, Mat2, Material, Volumetric, COFACTOR_DERIVATIVE};
+use crate::material::{cofactor, Mat2, Material, Tangent, Volumetric, COFACTOR_DERIVATIVE};
 use crate::participant::{InterfaceKinematics, ParticleModel, SolidError};
 use fem_kernel::element::{EdgeSample, P2Element};
 use fem_kernel::linsolve::{LinearSolver, Parallelism, SparseSolver};
@@ -639,38 +639,18 @@ impl HyperelasticSolid {
             for q in 0..self.n_q {
                 let dn = &self.el_dn[e * self.n_q + q];
                 let w = self.el_jxw[e * self.n_q + q];
-                let grad = |x: &[[f64; 2]; 6]| -> Mat2 {
-                    let mut f = [[1.0, 0.0], [0.0, 1.0]];
-                    for a in 0..6 {
-                        for i in 0..2 {
-                            for jj in 0..2 {
-                                f[i][jj] += x[a][i] * dn[a][jj];
-                            }
-                        }
-                    }
-                    f
-                };
+                let grad = |x: &[[f64; 2]; 6]| deformation_gradient(dn, |a, i| x[a][i]);
                 let f1 = grad(&ul);
-                let j1 = det(&f1);
+                let j1 = f1.determinant();
                 min_j = min_j.min(j1);
                 // Elastic stress at the α_f point.
                 let (pk, tangent) = if mode.mass_only {
-                    ([[0.0; 2]; 2], [[0.0; 4]; 4])
+                    (Mat2::zeros(), Tangent::zeros())
                 } else {
                     let fa = if mode.af == 0.0 { f1 } else { grad(&ua) };
-                    let (mut pk, mut t) = self.material.stress_and_tangent(&fa);
+                    let (pk, t) = self.material.stress_and_tangent(&fa);
                     let inv_s = 1.0 / self.stress_scale;
-                    for row in pk.iter_mut() {
-                        for v in row.iter_mut() {
-                            *v *= inv_s;
-                        }
-                    }
-                    for row in t.iter_mut() {
-                        for v in row.iter_mut() {
-                            *v *= inv_s * w_el;
-                        }
-                    }
-                    (pk, t)
+                    (pk * inv_s, t * (inv_s * w_el))
                 };
                 let lq = self.q_l[q];
                 let pq = lq[0] * pl[0] + lq[1] * pl[1] + lq[2] * pl[2];
@@ -678,11 +658,7 @@ impl HyperelasticSolid {
                 // total stress in the momentum rows
                 let mut ptot = pk;
                 if self.mixed {
-                    for i in 0..2 {
-                        for jj in 0..2 {
-                            ptot[i][jj] -= pq * cof[i][jj];
-                        }
-                    }
+                    ptot -= cof * pq;
                 }
                 let nq = self.q_n[q];
                 let mut aq = [0.0; 2];
@@ -694,7 +670,7 @@ impl HyperelasticSolid {
                 }
                 for a in 0..6 {
                     for i in 0..2 {
-                        let mut v = ptot[i][0] * dn[a][0] + ptot[i][1] * dn[a][1];
+                        let mut v = ptot[(i, 0)] * dn[a][0] + ptot[(i, 1)] * dn[a][1];
                         v += self.density_nd * nq[a] * aq[i];
                         rl[2 * a + i] += w * v;
                     }
@@ -712,11 +688,7 @@ impl HyperelasticSolid {
                 // effective tangent D_iJkL = A_iJkL − p ∂cof_iJ/∂F_kL
                 let mut dmat = tangent;
                 if self.mixed && !mode.mass_only {
-                    for m in 0..4 {
-                        for n in 0..4 {
-                            dmat[m][n] -= pq * COFACTOR_DERIVATIVE[m][n];
-                        }
-                    }
+                    dmat -= COFACTOR_DERIVATIVE * pq;
                 }
                 for a in 0..6 {
                     for i in 0..2 {
@@ -725,8 +697,8 @@ impl HyperelasticSolid {
                         let mut t = [[0.0; 2]; 2];
                         for k in 0..2 {
                             for l in 0..2 {
-                                t[k][l] = dmat[2 * i][2 * k + l] * dn[a][0]
-                                    + dmat[2 * i + 1][2 * k + l] * dn[a][1];
+                                t[k][l] = dmat[(2 * i, 2 * k + l)] * dn[a][0]
+                                    + dmat[(2 * i + 1, 2 * k + l)] * dn[a][1];
                             }
                         }
                         for b in 0..6 {
@@ -744,7 +716,7 @@ impl HyperelasticSolid {
                             }
                         }
                         if self.mixed {
-                            let bcoef = cof[i][0] * dn[a][0] + cof[i][1] * dn[a][1];
+                            let bcoef = cof[(i, 0)] * dn[a][0] + cof[(i, 1)] * dn[a][1];
                             for cc in 0..3 {
                                 let v = -w * bcoef * lq[cc];
                                 local[row * nl + 12 + cc] += v;
@@ -1320,7 +1292,7 @@ impl HyperelasticSolid {
                 let dn = &self.el_dn[e * self.n_q + q];
                 let w = self.el_jxw[e * self.n_q + q] * l * l;
                 let nq = self.q_n[q];
-                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
+                let mut fm = Mat2::identity();
                 let mut x = [0.0; 2];
                 let mut v = [0.0; 2];
                 for a in 0..6 {
@@ -1330,11 +1302,11 @@ impl HyperelasticSolid {
                         x[i] += nq[a] * (self.mesh.nodes[k][i] + l * ui);
                         v[i] += nq[a] * l * st.v[2 * k + i];
                         for jj in 0..2 {
-                            fm[i][jj] += ui * dn[a][jj];
+                            fm[(i, jj)] += ui * dn[a][jj];
                         }
                     }
                 }
-                acc += f(x, v, det(&fm), w);
+                acc += f(x, v, fm.determinant(), w);
             }
         }
         acc
@@ -1349,17 +1321,10 @@ impl HyperelasticSolid {
             for q in 0..self.n_q {
                 let dn = &self.el_dn[e * self.n_q + q];
                 let w = self.el_jxw[e * self.n_q + q] * self.length_scale.powi(2);
-                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
-                for a in 0..6 {
-                    for i in 0..2 {
-                        for jj in 0..2 {
-                            fm[i][jj] += st.u[2 * c[a] + i] * dn[a][jj];
-                        }
-                    }
-                }
+                let fm = deformation_gradient(dn, |a, i| st.u[2 * c[a] + i]);
                 let mut wd = self.material.energy_density(&fm);
                 if let Volumetric::Penalty { bulk_modulus } = self.material.volumetric() {
-                    wd += 0.5 * bulk_modulus * (det(&fm) - 1.0).powi(2);
+                    wd += 0.5 * bulk_modulus * (fm.determinant() - 1.0).powi(2);
                 }
                 total += w * wd;
             }
@@ -1381,34 +1346,15 @@ impl HyperelasticSolid {
         for (e, c) in self.mesh.elements.iter().enumerate() {
             for q in 0..self.n_q {
                 let dn = &self.el_dn[e * self.n_q + q];
-                let mut fm = [[1.0, 0.0], [0.0, 1.0]];
-                for a in 0..6 {
-                    for i in 0..2 {
-                        for jj in 0..2 {
-                            fm[i][jj] += st.u[2 * c[a] + i] * dn[a][jj];
-                        }
-                    }
-                }
+                let fm = deformation_gradient(dn, |a, i| st.u[2 * c[a] + i]);
                 let (mut pk, _) = self.material.stress_and_tangent(&fm);
                 if self.mixed {
                     let lq = self.q_l[q];
                     let pq: f64 =
                         (0..3).map(|i| lq[i] * st.p[c[i]]).sum::<f64>() * self.stress_scale;
-                    let cof = cofactor(&fm);
-                    for i in 0..2 {
-                        for jj in 0..2 {
-                            pk[i][jj] -= pq * cof[i][jj];
-                        }
-                    }
+                    pk -= cofactor(&fm) * pq;
                 }
-                let j = det(&fm);
-                let mut s = [[0.0; 2]; 2];
-                for i in 0..2 {
-                    for k in 0..2 {
-                        s[i][k] = (pk[i][0] * fm[k][0] + pk[i][1] * fm[k][1]) / j;
-                    }
-                }
-                out.push(s);
+                out.push(pk * fm.transpose() / fm.determinant());
             }
         }
         out
@@ -1585,6 +1531,21 @@ impl ParticleModel for HyperelasticSolid {
             .into();
         [vx / a, vy / a]
     }
+}
+
+/// Deformation gradient `F = I + Σ_a x_a ⊗ ∇N_a` at a quadrature point, with `x(a, i)`
+/// component `i` of node `a`'s displacement and `dn[a]` the reference gradient of `N_a`.
+#[inline]
+fn deformation_gradient(dn: &[[f64; 2]; 6], x: impl Fn(usize, usize) -> f64) -> Mat2 {
+    let mut f = Mat2::identity();
+    for a in 0..6 {
+        for i in 0..2 {
+            for jj in 0..2 {
+                f[(i, jj)] += x(a, i) * dn[a][jj];
+            }
+        }
+    }
+    f
 }
 
 /// Exact minimum over the reference triangle of `det J` of the P2 map with node

@@ -12,14 +12,16 @@
 //! * `Penalty { bulk_modulus: κ }`: the perturbed Lagrangian `J − 1 + p/κ = 0`,
 //!   equivalent to the volumetric energy `κ/2 (J − 1)²`.
 //!
-//! Index conventions: `P[i][J]`, tangent flattened as `A[2i+J][2k+L] = ∂P_iJ/∂F_kL`.
+//! Index conventions: `P[(i, J)]`, tangent flattened as `A[(2i+J, 2k+L)] = ∂P_iJ/∂F_kL`.
+//! The tensors are nalgebra's fixed-size matrices ([`Mat2`], [`Tangent`]).
 
+use nalgebra::{Matrix2, Matrix4};
 use serde::{Deserialize, Serialize};
 
-/// 2×2 matrix, row-major: `m[i][j]`.
-pub type Mat2 = [[f64; 2]; 2];
-/// Fourth-order tangent `∂P_iJ/∂F_kL` flattened to `[2i+J][2k+L]`.
-pub type Tangent = [[f64; 4]; 4];
+/// 2×2 tensor (F, P, S, σ): `m[(i, j)]`.
+pub type Mat2 = Matrix2<f64>;
+/// Fourth-order tangent `∂P_iJ/∂F_kL` flattened to the 4×4 matrix `[(2i+J, 2k+L)]`.
+pub type Tangent = Matrix4<f64>;
 
 /// How the volumetric response is treated by the assembler.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,25 +52,27 @@ pub trait Material: Send + Sync + std::fmt::Debug {
     fn reference_modulus(&self) -> f64;
 }
 
-/// `det F`.
-#[inline]
-pub fn det(f: &Mat2) -> f64 {
-    f[0][0] * f[1][1] - f[0][1] * f[1][0]
-}
-
-/// Cofactor `J F⁻ᵀ` of a 2×2 matrix.
+/// Cofactor `cof F = J F⁻ᵀ` of a 2×2 matrix (defined for singular `F` too, unlike
+/// `J · F.try_inverse()ᵀ`).
 #[inline]
 pub fn cofactor(f: &Mat2) -> Mat2 {
-    [[f[1][1], -f[1][0]], [-f[0][1], f[0][0]]]
+    Mat2::new(f[(1, 1)], -f[(1, 0)], -f[(0, 1)], f[(0, 0)])
 }
 
-/// `∂(cof F)_iJ / ∂F_kL` (constant in 2D), flattened like [`Tangent`].
-pub const COFACTOR_DERIVATIVE: Tangent = [
-    [0.0, 0.0, 0.0, 1.0],
-    [0.0, 0.0, -1.0, 0.0],
-    [0.0, -1.0, 0.0, 0.0],
-    [1.0, 0.0, 0.0, 0.0],
-];
+/// `F⁻ᵀ`, NaN where `det F = 0` (the assembler rejects such states as non-finite).
+#[inline]
+fn inverse_transpose(f: &Mat2) -> Mat2 {
+    f.try_inverse()
+        .map_or_else(|| Mat2::repeat(f64::NAN), |inv| inv.transpose())
+}
+
+/// `∂(cof F)_iJ / ∂F_kL` (constant in 2D), flattened like [`Tangent`] (rows as written).
+pub const COFACTOR_DERIVATIVE: Tangent = Matrix4::new(
+    0.0, 0.0, 0.0, 1.0, //
+    0.0, 0.0, -1.0, 0.0, //
+    0.0, -1.0, 0.0, 0.0, //
+    1.0, 0.0, 0.0, 0.0,
+);
 
 #[inline]
 fn delta(i: usize, j: usize) -> f64 {
@@ -104,28 +108,19 @@ impl Material for NeoHookean {
     }
     fn stress_and_tangent(&self, f: &Mat2) -> (Mat2, Tangent) {
         let g = self.shear_modulus;
-        let j = det(f);
-        let c = cofactor(f);
-        let finv_t = [[c[0][0] / j, c[0][1] / j], [c[1][0] / j, c[1][1] / j]];
-        let mut p = [[0.0; 2]; 2];
-        let mut a = [[0.0; 4]; 4];
-        for i in 0..2 {
-            for jj in 0..2 {
-                p[i][jj] = g * (f[i][jj] - finv_t[i][jj]);
-                for k in 0..2 {
-                    for l in 0..2 {
-                        a[2 * i + jj][2 * k + l] =
-                            g * (delta(i, k) * delta(jj, l) + finv_t[i][l] * finv_t[k][jj]);
-                    }
-                }
-            }
-        }
+        let finv_t = inverse_transpose(f);
+        let p = (f - finv_t) * g;
+        let a = Tangent::from_fn(|r, c| {
+            let (i, jj, k, l) = (r / 2, r % 2, c / 2, c % 2);
+            g * (delta(i, k) * delta(jj, l) + finv_t[(i, l)] * finv_t[(k, jj)])
+        });
         (p, a)
     }
     fn energy_density(&self, f: &Mat2) -> f64 {
         let g = self.shear_modulus;
-        let ic = f[0][0].powi(2) + f[0][1].powi(2) + f[1][0].powi(2) + f[1][1].powi(2) + 1.0;
-        0.5 * g * (ic - 3.0) - g * det(f).ln()
+        let ic =
+            f[(0, 0)].powi(2) + f[(0, 1)].powi(2) + f[(1, 0)].powi(2) + f[(1, 1)].powi(2) + 1.0;
+        0.5 * g * (ic - 3.0) - g * f.determinant().ln()
     }
     fn volumetric(&self) -> Volumetric {
         self.volumetric
@@ -162,20 +157,13 @@ impl Material for StabilizedNeoHookean {
         };
         let (mut p, mut a) = base.stress_and_tangent(f);
         let k = self.jacobian_penalty;
-        let jm1 = det(f) - 1.0;
+        let jm1 = f.determinant() - 1.0;
         let c = cofactor(f);
-        for i in 0..2 {
-            for jj in 0..2 {
-                p[i][jj] += k * jm1 * c[i][jj];
-                for m in 0..2 {
-                    for l in 0..2 {
-                        a[2 * i + jj][2 * m + l] += k
-                            * (c[i][jj] * c[m][l]
-                                + jm1 * COFACTOR_DERIVATIVE[2 * i + jj][2 * m + l]);
-                    }
-                }
-            }
-        }
+        p += c * (k * jm1);
+        a += Tangent::from_fn(|r, s| {
+            let (i, jj, m, l) = (r / 2, r % 2, s / 2, s % 2);
+            k * (c[(i, jj)] * c[(m, l)] + jm1 * COFACTOR_DERIVATIVE[(r, s)])
+        });
         (p, a)
     }
     fn energy_density(&self, f: &Mat2) -> f64 {
@@ -183,7 +171,7 @@ impl Material for StabilizedNeoHookean {
             shear_modulus: self.shear_modulus,
             volumetric: Volumetric::Incompressible,
         };
-        base.energy_density(f) + 0.5 * self.jacobian_penalty * (det(f) - 1.0).powi(2)
+        base.energy_density(f) + 0.5 * self.jacobian_penalty * (f.determinant() - 1.0).powi(2)
     }
     fn volumetric(&self) -> Volumetric {
         Volumetric::Incompressible
@@ -213,19 +201,8 @@ impl StVenantKirchhoff {
     }
     fn green_and_pk2(&self, f: &Mat2) -> (Mat2, Mat2) {
         let (mu, la) = (self.shear_modulus, self.lame_lambda);
-        let mut e = [[0.0; 2]; 2];
-        for a in 0..2 {
-            for b in 0..2 {
-                e[a][b] = 0.5 * (f[0][a] * f[0][b] + f[1][a] * f[1][b] - delta(a, b));
-            }
-        }
-        let tr = e[0][0] + e[1][1];
-        let mut s = [[0.0; 2]; 2];
-        for a in 0..2 {
-            for b in 0..2 {
-                s[a][b] = la * tr * delta(a, b) + 2.0 * mu * e[a][b];
-            }
-        }
+        let e = (f.tr_mul(f) - Mat2::identity()) * 0.5;
+        let s = Mat2::identity() * (la * e.trace()) + e * (2.0 * mu);
         (e, s)
     }
 }
@@ -237,34 +214,23 @@ impl Material for StVenantKirchhoff {
     fn stress_and_tangent(&self, f: &Mat2) -> (Mat2, Tangent) {
         let (mu, la) = (self.shear_modulus, self.lame_lambda);
         let (_, s) = self.green_and_pk2(f);
-        let mut p = [[0.0; 2]; 2];
-        for i in 0..2 {
-            for jj in 0..2 {
-                p[i][jj] = f[i][0] * s[0][jj] + f[i][1] * s[1][jj];
-            }
-        }
+        let p = f * s;
         // A_iJkL = δ_ik S_JL + F_iM C_MJNL F_kN, C_MJNL = λ δ_MJ δ_NL + μ(δ_MN δ_JL + δ_ML δ_JN)
-        let mut a = [[0.0; 4]; 4];
-        for i in 0..2 {
-            for jj in 0..2 {
-                for k in 0..2 {
-                    for l in 0..2 {
-                        let mut v = delta(i, k) * s[jj][l];
-                        // λ (F_iJ)(F_kL) + μ (F_iN F_kN δ_JL) + μ (F_iL F_kJ)
-                        v += la * f[i][jj] * f[k][l];
-                        v += mu * (f[i][0] * f[k][0] + f[i][1] * f[k][1]) * delta(jj, l);
-                        v += mu * f[i][l] * f[k][jj];
-                        a[2 * i + jj][2 * k + l] = v;
-                    }
-                }
-            }
-        }
+        let a = Tangent::from_fn(|r, c| {
+            let (i, jj, k, l) = (r / 2, r % 2, c / 2, c % 2);
+            let mut v = delta(i, k) * s[(jj, l)];
+            // λ (F_iJ)(F_kL) + μ (F_iN F_kN δ_JL) + μ (F_iL F_kJ)
+            v += la * f[(i, jj)] * f[(k, l)];
+            v += mu * (f[(i, 0)] * f[(k, 0)] + f[(i, 1)] * f[(k, 1)]) * delta(jj, l);
+            v += mu * f[(i, l)] * f[(k, jj)];
+            v
+        });
         (p, a)
     }
     fn energy_density(&self, f: &Mat2) -> f64 {
         let (e, _) = self.green_and_pk2(f);
-        let tr = e[0][0] + e[1][1];
-        let ee = e[0][0].powi(2) + 2.0 * e[0][1].powi(2) + e[1][1].powi(2);
+        let tr = e.trace();
+        let ee = e[(0, 0)].powi(2) + 2.0 * e[(0, 1)].powi(2) + e[(1, 1)].powi(2);
         0.5 * self.lame_lambda * tr * tr + self.shear_modulus * ee
     }
     fn volumetric(&self) -> Volumetric {
@@ -301,27 +267,20 @@ impl Material for LinearElastic {
     }
     fn stress_and_tangent(&self, f: &Mat2) -> (Mat2, Tangent) {
         let (mu, la) = (self.shear_modulus, self.lame_lambda);
-        let eps = |a: usize, b: usize| 0.5 * (f[a][b] + f[b][a]) - delta(a, b);
+        let eps = |a: usize, b: usize| 0.5 * (f[(a, b)] + f[(b, a)]) - delta(a, b);
         let tr = eps(0, 0) + eps(1, 1);
-        let mut p = [[0.0; 2]; 2];
-        let mut a = [[0.0; 4]; 4];
-        for i in 0..2 {
-            for jj in 0..2 {
-                p[i][jj] = la * tr * delta(i, jj) + 2.0 * mu * eps(i, jj);
-                for k in 0..2 {
-                    for l in 0..2 {
-                        a[2 * i + jj][2 * k + l] = la * delta(i, jj) * delta(k, l)
-                            + mu * (delta(i, k) * delta(jj, l) + delta(i, l) * delta(jj, k));
-                    }
-                }
-            }
-        }
+        let p = Mat2::from_fn(|i, jj| la * tr * delta(i, jj) + 2.0 * mu * eps(i, jj));
+        let a = Tangent::from_fn(|r, c| {
+            let (i, jj, k, l) = (r / 2, r % 2, c / 2, c % 2);
+            la * delta(i, jj) * delta(k, l)
+                + mu * (delta(i, k) * delta(jj, l) + delta(i, l) * delta(jj, k))
+        });
         (p, a)
     }
     fn energy_density(&self, f: &Mat2) -> f64 {
         let (p, _) = self.stress_and_tangent(f);
-        let eps = |a: usize, b: usize| 0.5 * (f[a][b] + f[b][a]) - delta(a, b);
-        0.5 * (p[0][0] * eps(0, 0) + 2.0 * p[0][1] * eps(0, 1) + p[1][1] * eps(1, 1))
+        let eps = |a: usize, b: usize| 0.5 * (f[(a, b)] + f[(b, a)]) - delta(a, b);
+        0.5 * (p[(0, 0)] * eps(0, 0) + 2.0 * p[(0, 1)] * eps(0, 1) + p[(1, 1)] * eps(1, 1))
     }
     fn volumetric(&self) -> Volumetric {
         Volumetric::Displacement
@@ -336,32 +295,32 @@ mod tests {
     use super::*;
 
     fn check_tangent(m: &dyn Material) {
-        let f = [[1.2, 0.3], [-0.15, 0.9]];
+        let f = Mat2::new(1.2, 0.3, -0.15, 0.9);
         let (p0, a) = m.stress_and_tangent(&f);
         let h = 1e-6;
         for k in 0..2 {
             for l in 0..2 {
                 let mut fp = f;
                 let mut fm = f;
-                fp[k][l] += h;
-                fm[k][l] -= h;
+                fp[(k, l)] += h;
+                fm[(k, l)] -= h;
                 let (pp, _) = m.stress_and_tangent(&fp);
                 let (pm, _) = m.stress_and_tangent(&fm);
                 let dw = (m.energy_density(&fp) - m.energy_density(&fm)) / (2.0 * h);
                 let scale = m.reference_modulus();
                 assert!(
-                    (dw - p0[k][l]).abs() < 1e-6 * scale,
+                    (dw - p0[(k, l)]).abs() < 1e-6 * scale,
                     "{}: P != dW/dF",
                     m.name()
                 );
                 for i in 0..2 {
                     for j in 0..2 {
-                        let fd = (pp[i][j] - pm[i][j]) / (2.0 * h);
+                        let fd = (pp[(i, j)] - pm[(i, j)]) / (2.0 * h);
                         assert!(
-                            (fd - a[2 * i + j][2 * k + l]).abs() < 1e-6 * scale,
+                            (fd - a[(2 * i + j, 2 * k + l)]).abs() < 1e-6 * scale,
                             "{}: A[{i}{j}{k}{l}] = {} vs fd {fd}",
                             m.name(),
-                            a[2 * i + j][2 * k + l]
+                            a[(2 * i + j, 2 * k + l)]
                         );
                     }
                 }
@@ -394,13 +353,13 @@ mod tests {
             shear_modulus: 3.0,
             jacobian_penalty: 50.0,
         };
-        let f = [[1.3, 0.4], [0.1, (1.0 + 0.4 * 0.1) / 1.3]]; // det F = 1
-        assert!((det(&f) - 1.0).abs() < 1e-15);
+        let f = Mat2::new(1.3, 0.4, 0.1, (1.0 + 0.4 * 0.1) / 1.3); // det F = 1
+        assert!((f.determinant() - 1.0).abs() < 1e-15);
         let (p0, _) = plain.stress_and_tangent(&f);
         let (p1, _) = stab.stress_and_tangent(&f);
         for i in 0..2 {
             for j in 0..2 {
-                assert!((p0[i][j] - p1[i][j]).abs() < 1e-12);
+                assert!((p0[(i, j)] - p1[(i, j)]).abs() < 1e-12);
             }
         }
         assert!((plain.energy_density(&f) - stab.energy_density(&f)).abs() < 1e-12);
@@ -408,23 +367,27 @@ mod tests {
 
     #[test]
     fn cofactor_derivative_matches() {
-        let f = [[1.2, 0.3], [-0.15, 0.9]];
+        let f = Mat2::new(1.2, 0.3, -0.15, 0.9);
         let c = cofactor(&f);
         for k in 0..2 {
             for l in 0..2 {
                 let mut fp = f;
-                fp[k][l] += 1.0;
+                fp[(k, l)] += 1.0;
                 let cp = cofactor(&fp);
                 for i in 0..2 {
                     for j in 0..2 {
                         assert!(
-                            (cp[i][j] - c[i][j] - COFACTOR_DERIVATIVE[2 * i + j][2 * k + l]).abs()
+                            (cp[(i, j)] - c[(i, j)] - COFACTOR_DERIVATIVE[(2 * i + j, 2 * k + l)])
+                                .abs()
                                 < 1e-14
                         );
                     }
                 }
             }
         }
-        assert!((det(&f) - (1.2 * 0.9 + 0.3 * 0.15)).abs() < 1e-15);
+        assert!((f.determinant() - (1.2 * 0.9 + 0.3 * 0.15)).abs() < 1e-15);
+        // the cofactor is J F⁻ᵀ
+        let inv_t = f.try_inverse().unwrap().transpose() * f.determinant();
+        assert!((inv_t - c).abs().max() < 1e-15);
     }
 }

@@ -28,6 +28,7 @@ use crate::kinematics::{History, TimeIntegration};
 use crate::participant::{InterfaceKinematics, ParticleModel, SolidError};
 use fem_kernel::element::P2Element;
 use fem_kernel::mesh::TriMesh;
+use nalgebra::{Matrix3, Vector3};
 use tracing::debug;
 
 pub(crate) mod state;
@@ -175,9 +176,9 @@ impl RigidBody {
     /// The interface damping reduced to the rigid modes at rotation θ: `C = Tᵀ diag(α) T`
     /// with `T` the map from `[v_x, v_y, ω]` to the interface nodal velocities
     /// `(v_x − ω r_y, v_y + ω r_x)`, `r = R(θ)(X_k − X_c)` (units N s/m, N s, N s m).
-    fn rigid_damping(&self, theta: f64) -> [[f64; 3]; 3] {
+    fn rigid_damping(&self, theta: f64) -> Matrix3<f64> {
         let (sn, cs) = theta.sin_cos();
-        let mut c = [[0.0; 3]; 3];
+        let mut c = Matrix3::zeros();
         for (&k, a) in self.interface_nodes.iter().zip(&self.damping) {
             let x = self.mesh.nodes[k];
             let d = [x[0] - self.centroid_ref[0], x[1] - self.centroid_ref[1]];
@@ -187,7 +188,7 @@ impl RigidBody {
             let ty = [0.0, 1.0, r[0]];
             for i in 0..3 {
                 for j in 0..3 {
-                    c[i][j] += a[0] * tx[i] * tx[j] + a[1] * ty[i] * ty[j];
+                    c[(i, j)] += a[0] * tx[i] * tx[j] + a[1] * ty[i] * ty[j];
                 }
             }
         }
@@ -266,23 +267,23 @@ impl RigidBody {
             let c = if damped {
                 self.rigid_damping(q[2])
             } else {
-                [[0.0; 3]; 3]
+                Matrix3::zeros()
             };
-            let mut jac = [[0.0; 3]; 3];
+            let mut jac = Matrix3::zeros();
             for i in 0..3 {
                 for j in 0..2 {
-                    jac[i][j] = c[i][j] * wmap.dv_du;
+                    jac[(i, j)] = c[(i, j)] * wmap.dv_du;
                 }
-                jac[i][i] += m[i] * qmap.da_du;
+                jac[(i, i)] += m[i] * qmap.da_du;
             }
             let h = 1e-7 * (1.0 + q[2].abs());
             let mut qh = q;
             qh[2] += h;
             let gh = residual(&qh);
             for i in 0..3 {
-                jac[i][2] = (gh[i] - g[i]) / h;
+                jac[(i, 2)] = (gh[i] - g[i]) / h;
             }
-            let mut step = solve3(jac, [-g[0], -g[1], -g[2]]).ok_or_else(|| {
+            let mut step = solve3(&jac, [-g[0], -g[1], -g[2]]).ok_or_else(|| {
                 SolidError::LinearSolve("singular rigid-body step Jacobian".into())
             })?;
             step[2] = step[2].clamp(-0.5, 0.5);
@@ -504,28 +505,12 @@ impl ParticleModel for RigidBody {
     }
 }
 
-/// Solves a 3×3 system by Gaussian elimination with partial pivoting (`None` if singular).
-fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
-    for k in 0..3 {
-        let p = (k..3).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-        if a[p][k] == 0.0 || !a[p][k].is_finite() {
-            return None;
-        }
-        a.swap(k, p);
-        b.swap(k, p);
-        let pivot_row = a[k];
-        for i in k + 1..3 {
-            let f = a[i][k] / pivot_row[k];
-            for (aij, akj) in a[i].iter_mut().zip(&pivot_row).skip(k) {
-                *aij -= f * akj;
-            }
-            b[i] -= f * b[k];
-        }
+/// Solves the 3×3 step system by LU with partial pivoting (`None` if the matrix is
+/// singular or not finite, or the solution is not finite).
+fn solve3(a: &Matrix3<f64>, b: [f64; 3]) -> Option<[f64; 3]> {
+    if !a.iter().all(|v| v.is_finite()) {
+        return None;
     }
-    let mut x = [0.0; 3];
-    for k in (0..3).rev() {
-        let s: f64 = (k + 1..3).map(|j| a[k][j] * x[j]).sum();
-        x[k] = (b[k] - s) / a[k][k];
-    }
-    Some(x)
+    let x = a.lu().solve(&Vector3::from(b))?;
+    x.iter().all(|v| v.is_finite()).then(|| x.into())
 }

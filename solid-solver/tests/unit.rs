@@ -120,7 +120,7 @@ fn patch_test_uniform_stretch_is_exact() {
 fn max_stress(s: &HyperelasticSolid) -> f64 {
     s.cauchy_stress()
         .iter()
-        .flat_map(|m| m.iter().flatten().copied())
+        .flat_map(|m| m.iter().copied())
         .fold(0.0, |a, b| a.max(b.abs()))
 }
 
