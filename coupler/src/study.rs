@@ -1,5 +1,5 @@
 //! Coupling study on the synthetic free-floating-body model: mean coupling iterations per
-//! window for each acceleration and time step (what DESIGN.md §7 asks to measure). Callable
+//! window for each acceleration and time step (the gains of docs/architecture.md, "Coupling a free particle", measured). Callable
 //! from the CLI (`ekfsi bench`) and printed by `coupler/benches/acceleration.rs`.
 
 use std::sync::Arc;

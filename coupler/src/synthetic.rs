@@ -1,5 +1,5 @@
 //! Synthetic participants: a linear model of the Dirichlet–Neumann coupling of a free-floating
-//! particle in a viscous fluid (DESIGN.md §7), exact enough to show what each acceleration does
+//! particle in a viscous fluid (docs/architecture.md, "Coupling a free particle"), exact enough to show what each acceleration does
 //! and cheap enough for tests, studies and benchmarks.
 //!
 //! Model, per unit depth, on `n` interface nodes of a circle of radius `a` (flat vectors of
@@ -53,7 +53,7 @@ pub struct FreeFloatingParams {
 }
 
 impl FreeFloatingParams {
-    /// The seed's capsule (DESIGN.md §7 numbers) with `n_nodes` interface nodes.
+    /// The seed's capsule (the numbers of docs/architecture.md, "Coupling a free particle") with `n_nodes` interface nodes.
     pub fn seed_capsule(n_nodes: usize) -> Self {
         Self {
             n_nodes,

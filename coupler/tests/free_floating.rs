@@ -1,5 +1,5 @@
 //! Coupled runs of the synthetic free-floating-body Dirichlet–Neumann model
-//! (`coupler::synthetic`, DESIGN.md §7): seed capsule mass 2.3e-8 kg/m, drag 1e-2 N s/m²,
+//! (`coupler::synthetic`, docs/architecture.md, "Coupling a free particle"): seed capsule mass 2.3e-8 kg/m, drag 1e-2 N s/m²,
 //! G0 = 25 Pa, electrophoretic slip 354 µm/s. Reference: the monolithic BDF1 step of the same
 //! linear model (`FreeFloatingModel::monolithic_step`); the coupled solution must match it to
 //! the coupling tolerance.
@@ -72,7 +72,7 @@ fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn plain_dn_gains_match_design_estimates() {
-    // DESIGN.md §7: rigid modes ≈ dt R/M ≈ 43 at 0.1 ms; first bending mode ≈ C/(dt K) ≈ 2.
+    // docs/architecture.md, "Coupling a free particle": rigid modes ≈ dt R/M ≈ 43 at 0.1 ms; first bending mode ≈ C/(dt K) ≈ 2.
     let m = model();
     let g = m.modal_gains(1e-4);
     assert!(

@@ -1,4 +1,4 @@
-//! `fluid-solver`: the fluid-plus-electric participant of ekfsi (DESIGN.md §1, seed eqs. 1–8, 12).
+//! `fluid-solver`: the fluid-plus-electric participant of ekfsi (docs/model.md §2–§5 and §7; seed eqs. 1–8, 12).
 //!
 //! | equation | where |
 //! |---|---|

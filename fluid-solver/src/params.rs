@@ -7,7 +7,7 @@ use crate::error::FluidError;
 /// Fluid properties and the scales used to nondimensionalise internally.
 ///
 /// Internally lengths are divided by `length_scale` (a), velocities by
-/// `velocity_scale` (U0), stresses by μU0/a, time by a/U0 (DESIGN.md §1).
+/// `velocity_scale` (U0), stresses by μU0/a, time by a/U0 (docs/model.md §11).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FluidParams {
     /// Fluid density ρ_f, kg/m³.
@@ -27,7 +27,7 @@ pub struct FluidParams {
 }
 
 impl FluidParams {
-    /// The seed's water-like fluid (DESIGN.md §1): ρ = 1000 kg/m³, μ = 1e-3 Pa s,
+    /// The seed's water-like fluid (docs/model.md §13): ρ = 1000 kg/m³, μ = 1e-3 Pa s,
     /// ε = 7.08e-10 F/m, ζ_p = −50 mV, ζ_w = 0, a = 1 µm, U0 = ε|ζ_p|E/μ at E = 10 kV/m.
     pub fn seed_water() -> Self {
         let (eps, mu, zeta) = (7.08e-10, 1e-3, -0.05);
@@ -105,7 +105,7 @@ impl FluidParams {
     }
 }
 
-/// Which physics the scene calls for (DESIGN.md §6). Only these are assembled and solved.
+/// Which physics the scene calls for (docs/model.md §10). Only these are assembled and solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FluidEffects {
     /// Solve the potential φ (needed by the three below).

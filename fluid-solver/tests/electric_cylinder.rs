@@ -1,4 +1,4 @@
-//! Insulating circular cylinder (radius a) in a uniform field E0 (DESIGN.md §5):
+//! Insulating circular cylinder (radius a) in a uniform field E0 (docs/verification.md §2):
 //! the potential outside is φ = −E0·(r + a²/r) cos θ (up to sign/offset), so the
 //! tangential surface field is |E_t| = 2E0|sin θ| and, by symmetry, the net Maxwell
 //! force and torque vanish. Channel: square box [−H, H]², H = 25a, O-grid mesh;

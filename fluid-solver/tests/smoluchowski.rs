@@ -1,4 +1,4 @@
-//! Smoluchowski check at the solver level (DESIGN.md §5): with a uniform ζ_p and
+//! Smoluchowski check at the solver level (docs/model.md §4; docs/verification.md §2): with a uniform ζ_p and
 //! no walls in the way, a rigid insulating particle of any shape moves at
 //! U = −ε ζ_p E/μ (here +x for ζ_p < 0) without rotating, so
 //! (1) held fixed with slip on its surface it feels a net force along +x;

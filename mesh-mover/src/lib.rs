@@ -1,14 +1,14 @@
 //! `mesh-mover`: ALE motion of the fluid mesh around a moving, deforming particle.
 //!
-//! | module | what it holds | DESIGN.md |
+//! | module | what it holds | docs/ |
 //! |---|---|---|
-//! | [`harmonic`] | [`HarmonicExtension`]: −∇·(k∇d) = 0 on the reference mesh, Jacobian-stiffened, factorised once per reference mesh | §1 mesh displacement |
-//! | [`window`] | particle-following window of a straight channel; particle area and centroid | §4 |
-//! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | §1 ALE |
-//! | [`geometry`] | exact P2 element and mesh areas, element `∫∇·w` (GCL diagnostic); quality itself is [`fem_kernel::quality`] | §4 |
-//! | [`transfer`](mod@transfer) | nodal field transfer ([`NodalTransfer`], [`transfer()`]); point location is the kernel's [`fem_kernel::locate`], re-exported as [`PointLocator`] | §4 |
-//! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | contracts |
-//! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | §4 |
+//! | [`harmonic`] | [`HarmonicExtension`]: −∇·(k∇d) = 0 on the reference mesh, Jacobian-stiffened, factorised once per reference mesh | model.md §8 |
+//! | [`window`] | particle-following window of a straight channel; particle area and centroid | architecture.md, "Coupling a free particle" |
+//! | [`history`] | BDF1/BDF2 mesh velocity from the node position history | model.md §3, §8 |
+//! | [`geometry`] | exact P2 element and mesh areas, element `∫∇·w` (GCL diagnostic); quality itself is [`fem_kernel::quality`] | verification.md §3 |
+//! | [`transfer`](mod@transfer) | nodal field transfer ([`NodalTransfer`], [`transfer()`]); point location is the kernel's [`fem_kernel::locate`], re-exported as [`PointLocator`] | model.md §8 |
+//! | [`motion`] | [`MeshMotion`]: window + extension + quality watch + remeshing | architecture.md, "One coupling window" |
+//! | [`remesh`] | [`KernelRemesher`]: the kernel mesher behind the [`FluidRemesher`] trait | model.md §8 |
 //!
 //! Units: positions and displacements m, velocities m/s, times s.
 //!

@@ -9,7 +9,7 @@
 //! For a mirror-symmetric scene ([`KernelRemesher::mirror_symmetric`]) the fluid's
 //! upper half is meshed and reflected
 //! ([`fem_kernel::meshgen::channel::mesh_fluid_around_interface_symmetric`]), so a
-//! remesh does not seed the DEP instability of the θ0 = 90° cases (DESIGN.md §7)
+//! remesh does not seed the DEP instability of the θ0 = 90° cases (docs/architecture.md, "Coupling a free particle")
 //! with an asymmetric mesh. The interface nodes are then put back at the given
 //! positions (they differ from the mirrored ones by at most the symmetry
 //! tolerance, 1e-3 of the interface element size), keeping the conforming

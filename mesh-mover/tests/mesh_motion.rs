@@ -488,7 +488,7 @@ fn smooth_field_transfer_converges_at_third_order() {
 /// A θ0 = 90° scene is mirror-symmetric about the channel centre line; a remesh with
 /// `KernelRemesher::mirror_symmetric` must give a mirror-symmetric fluid mesh (every
 /// node has a twin at (x, 2y_c − y)), so it does not seed the DEP instability of
-/// such scenes (DESIGN.md §7), while the plain remesher generally does not. The
+/// such scenes (docs/architecture.md, "Coupling a free particle"), while the plain remesher generally does not. The
 /// interface nodes stay bit-exact in both cases (the mover checks it).
 #[test]
 fn mirror_symmetric_remesh_keeps_the_mesh_symmetric() {

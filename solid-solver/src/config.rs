@@ -5,7 +5,7 @@ use crate::material::{
 };
 use serde::{Deserialize, Serialize};
 
-/// The particle model: a choice, not an effect (DESIGN.md §6).
+/// The particle model: a choice, not an effect (docs/model.md §10).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum MaterialModel {
     /// Incompressible neo-Hookean, `W = G/2 (I_c − 3)`, `J = 1` (mixed P2–P1). G in Pa.

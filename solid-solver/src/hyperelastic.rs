@@ -1,7 +1,7 @@
 //! Finite-strain solid on P2 triangles: total Lagrangian, plane strain, Newton
 //! with the consistent tangent and a backtracking line search.
 //!
-//! # Weak form (seed eqs. 9–12, DESIGN.md §1)
+//! # Weak form (seed eqs. 9–12, docs/model.md §6)
 //!
 //! Unknowns: displacement `u` (P2, every node) and, for mixed laws, pressure
 //! `p` (P1, every vertex). With `P(F)` the law's first Piola–Kirchhoff stress
@@ -648,9 +648,11 @@ impl HyperelasticSolid {
                     (Mat2::zeros(), Tangent::zeros())
                 } else {
                     let fa = if mode.af == 0.0 { f1 } else { grad(&ua) };
-                    let (pk, t) = self.material.stress_and_tangent(&fa);
+                    let (mut pk, mut t) = self.material.stress_and_tangent(&fa);
                     let inv_s = 1.0 / self.stress_scale;
-                    (pk * inv_s, t * (inv_s * w_el))
+                    pk *= inv_s;
+                    t *= inv_s * w_el;
+                    (pk, t)
                 };
                 let lq = self.q_l[q];
                 let pq = lq[0] * pl[0] + lq[1] * pl[1] + lq[2] * pl[2];
@@ -688,7 +690,7 @@ impl HyperelasticSolid {
                 // effective tangent D_iJkL = A_iJkL − p ∂cof_iJ/∂F_kL
                 let mut dmat = tangent;
                 if self.mixed && !mode.mass_only {
-                    dmat -= COFACTOR_DERIVATIVE * pq;
+                    dmat.zip_apply(&COFACTOR_DERIVATIVE, |d, c| *d -= pq * c);
                 }
                 for a in 0..6 {
                     for i in 0..2 {

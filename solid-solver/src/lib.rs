@@ -1,4 +1,4 @@
-//! `solid-solver`: the particle models of ekfsi (issue 4, DESIGN.md §1, seed eqs. 9–12).
+//! `solid-solver`: the particle models of ekfsi (issue 4; docs/model.md §6; seed eqs. 9–12).
 //!
 //! | module | what it holds |
 //! |---|---|
@@ -35,7 +35,7 @@ use fem_kernel::mesh::TriMesh;
 
 /// The participant for `config.material`: a [`RigidBody`] for `Rigid`, else a
 /// [`HyperelasticSolid`]. `interface_nodes` are solid node indices in interface
-/// order (counter-clockwise, contracts.md).
+/// order (counter-clockwise, docs/architecture.md, "The interface contract").
 pub fn build_solid(
     mesh: TriMesh,
     interface_nodes: Vec<usize>,

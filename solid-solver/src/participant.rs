@@ -178,7 +178,7 @@ pub trait ParticleModel: Send {
     /// Orientation (rad, in (−π/2, π/2]): angle from +x of the major principal
     /// axis of the current shape's second moment of area about its centroid
     /// (for a capsule, its long axis). Report it so a drift from a symmetric
-    /// state is visible (DESIGN.md §7).
+    /// state is visible (docs/architecture.md, "Coupling a free particle").
     fn orientation(&self) -> f64;
     /// The state between two windows for a checkpoint ([`crate::state`]); `None` when the
     /// model cannot export it. Call between windows (after `accept_step`).

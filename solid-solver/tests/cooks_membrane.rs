@@ -5,7 +5,7 @@
 //! (48,60), (0,44) mm, clamped at x = 0, total shear load 100 N on the right edge
 //! (16 mm long, thickness 1 mm → dead traction 6.25 MPa), G = 80.1938 MPa,
 //! K = 400942 MPa (ν ≈ 0.4999). Converged top-right vertical displacement
-//! ≈ 6.9 mm (DESIGN.md §5, issue 4).
+//! ≈ 6.9 mm (docs/verification.md §4, issue 4).
 //!
 //! ```text
 //!        (48,60) ┐ load ↑

@@ -89,7 +89,7 @@ fn softest_particle_strongest_field_steps_and_meshes() {
 }
 
 // A tiny step, dt = 1e-6 s (the solid wave and viscous times are µs, the coupling's bending
-// modes are the most unstable at small dt, DESIGN.md §7): 20 windows of the fig. 7b scene.
+// modes are the most unstable at small dt, docs/architecture.md, "Coupling a free particle"): 20 windows of the fig. 7b scene.
 #[test]
 fn tiny_time_step() {
     let s = coarse(&scene("default"), 20e-6, 1e-6);

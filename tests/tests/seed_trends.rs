@@ -1,4 +1,4 @@
-//! The seed's figure trends (figs. 2–12 of the study in `seed/`) as assertions.
+//! The seed's figure trends (figs. 2–12 of the seed study; docs/verification.md §6) as assertions.
 //!
 //! Every run goes through the `cases` library: a shipped scene (`cases/scenes/*.toml`, embedded
 //! in `cases::library`) shortened with `cases::study::quick`, coarsened with

@@ -3,7 +3,7 @@
 //! A particle with no support is held against its three rigid modes (two translations, one
 //! rotation) only by its inertia, while the fluid resists them with viscous drag: the plain
 //! Dirichlet–Neumann iteration has a gain of order `dt·R/M ≫ 1` on exactly those modes
-//! (DESIGN.md §7). This acceleration treats them deliberately:
+//! (docs/architecture.md, "Coupling a free particle"). This acceleration treats them deliberately:
 //!
 //! - the coarse space `Φ` = the rigid modes of every 2D vector block (3 per block, about the
 //!   current centroid, orthonormal), rebuilt each window from the interface coordinates;

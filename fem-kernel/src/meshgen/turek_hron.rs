@@ -30,7 +30,7 @@
 //! every flag node of the fluid has a twin with bit-identical coordinates. The cylinder
 //! arc's edge nodes lie on the circle (isoparametric P2).
 //!
-//! Interface order (contracts.md): the flag's fluid-facing nodes counter-clockwise about
+//! Interface order (docs/architecture.md, "The interface contract"): the flag's fluid-facing nodes counter-clockwise about
 //! the flag, i.e. from the lower attachment point `(0.2 + √(r² − (h/2)²), 0.19)` along the
 //! bottom face to `(0.6, 0.19)`, up the tip through A to `(0.6, 0.21)`, back along the top
 //! face to the upper attachment point; vertex, edge node, vertex, … (an open chain:
