@@ -36,17 +36,13 @@
 //! interface forces — first takes chord steps `K_old δ = −r`, each kept only if it
 //! cuts `|r|` at least 4-fold; otherwise a fresh tangent is factorised at that
 //! point. A chord step that cuts |r| by less than 10× while more than 3 further steps at
-//! that rate would be needed also ends the chord sequence: factors of an old tangent
-//! (windows ago, before the particle deformed) contract at ~0.17 per step, and one fresh
-//! factorisation is cheaper than 8–13 such steps (fig. 7b, 20 windows: 7.8 → 5.5 chord
-//! steps and 16 → 20 factorisations per 91 solves). With the interface damping of a
-//! Robin–Neumann coupling (`solve_step_robin`) the held factors remember which damping
-//! their tangent contained and are only reused with that one.
-//! Measured on the fig. 7b capsule (6396 dofs, 2-core machine): a fresh
-//! solve is one factorisation (≈ 14 ms) plus ~5 chord steps; in later windows most
-//! coupling iterations need no factorisation at all. When the sign-regularised
-//! LDLᵀ fails or its refined solve stays inaccurate (indefinite tangent: backward
-//! error 1e-3 was seen at t = 12.4 ms), the tangent is refactorised with LU.
+//! that rate would be needed also ends the chord sequence (factors of a tangent from
+//! windows ago contract too slowly to beat one fresh factorisation). With the interface
+//! damping of a Robin–Neumann coupling (`solve_step_robin`) the held factors remember
+//! which damping their tangent contained and are only reused with that one. When the
+//! sign-regularised LDLᵀ fails or its refined solve stays inaccurate (an indefinite
+//! tangent), the tangent is refactorised with LU. What this saves, measured: the
+//! "Performance notes" of `docs/architecture.md`; the behaviour: `tests/chord.rs`.
 //!
 //! # Scaling
 //!
