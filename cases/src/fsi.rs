@@ -73,6 +73,8 @@ pub struct FluidSide {
     /// Reference interface coordinates (m), interface order (= the solid's).
     pub reference_interface: Vec<[f64; 2]>,
     moved_this_window: bool,
+    /// The window's step (s), from `begin_window` / `move_mesh`, for `prepare`.
+    window_dt: Option<f64>,
     pub remeshes: usize,
 }
 
@@ -109,6 +111,7 @@ impl FluidSide {
             .set_mesh_motion(&upd.coords, &upd.mesh_velocity)
             .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
         self.moved_this_window = true;
+        self.window_dt = Some(dt);
         Ok((remeshed, upd.fallback.is_some()))
     }
 }
@@ -158,8 +161,10 @@ impl FluidParticipant for SharedFluid {
     fn interface_len(&self) -> usize {
         2 * lock(&self.0).reference_interface.len()
     }
-    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
-        lock(&self.0).moved_this_window = false;
+    fn begin_window(&mut self, _time: f64, dt: f64) -> Result<(), ParticipantError> {
+        let mut s = lock(&self.0);
+        s.moved_this_window = false;
+        s.window_dt = Some(dt);
         Ok(())
     }
     fn restore(&mut self) -> Result<(), ParticipantError> {
@@ -176,10 +181,14 @@ impl FluidParticipant for SharedFluid {
         Ok(MeshMoveReport { remeshed, fallback })
     }
     fn prepare(&mut self) -> Result<(), ParticipantError> {
-        lock(&self.0)
-            .solver
-            .solve_potential()
-            .map_err(|e| perr(format!("potential: {e}")))
+        // The potential and (Stokes) the flow matrix factorisation of the new geometry, the
+        // two on two threads (`FluidSolver::prepare`).
+        let mut s = lock(&self.0);
+        match s.window_dt {
+            Some(dt) => s.solver.prepare(dt),
+            None => s.solver.solve_potential(),
+        }
+        .map_err(|e| perr(format!("potential / flow matrix: {e}")))
     }
     fn solve_flow(
         &mut self,
@@ -773,6 +782,7 @@ pub fn build_sides(scene: &Scene) -> Result<Sides, String> {
             motion,
             reference_interface,
             moved_this_window: false,
+            window_dt: None,
             remeshes: 0,
         },
         solid: SolidSide::new(model, solid_mesh),

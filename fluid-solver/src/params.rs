@@ -330,6 +330,14 @@ pub struct FluidSolverOptions {
     /// velocity are the same formula in every step (`fluid-solver/tests/gcl.rs`: a shear
     /// flow drifts by 1.4e-4 in the second step with a mismatched start). Default 1.
     pub bdf_start_steps: usize,
+    /// [`crate::FluidSolver::prepare`]: when the geometry changed, solve the potential on a
+    /// second thread while this one assembles and factorises the Stokes matrix (the two
+    /// depend only on the mesh; the results are the same bits either way). Default off:
+    /// on this 2-core machine shared by five jobs (load 13-14) the two threads made the
+    /// default fig. 7b bench slower, 59.4 -> 74.4 s wall and 28.9 -> 33.0 s user CPU
+    /// (factorisation 95 -> 130 ms, potential 24 -> 47-72 ms while they overlap); it
+    /// can only pay on a core that is otherwise idle (README "Speed").
+    pub overlap_potential: bool,
 }
 
 impl Default for FluidSolverOptions {
@@ -343,6 +351,7 @@ impl Default for FluidSolverOptions {
             reuse_nonlinear_factor: true,
             pair_constrained_pressures: true,
             bdf_start_steps: 1,
+            overlap_potential: false,
         }
     }
 }

@@ -669,6 +669,15 @@ impl FluidSolver {
         }
         let t0 = Instant::now();
         pot.solve(&self.mesh, &self.coords)?;
+        self.finish_potential(t0.elapsed().as_secs_f64());
+        Ok(())
+    }
+
+    /// After the potential was solved on the current geometry (in `seconds`): the
+    /// tangential field on walls and interface, the versions, the timing.
+    fn finish_potential(&mut self, seconds: f64) {
+        let t0 = Instant::now();
+        let pot = self.potential.as_ref().expect("potential solved");
         // tangential field on walls and interface (V/m)
         let a = self.params.length_scale;
         self.tangential_field.iter_mut().for_each(|t| *t = None);
@@ -686,10 +695,55 @@ impl FluidSolver {
         }
         self.potential_version = Some(self.geometry_version);
         self.potential_serial += 1;
-        let dt = t0.elapsed().as_secs_f64();
+        let dt = seconds + t0.elapsed().as_secs_f64();
         self.timings.potential += dt;
         debug!(seconds = dt, "potential solved");
-        Ok(())
+    }
+
+    /// What the next [`Self::solve_flow`]`(dt, …)` needs of the current geometry alone: the
+    /// potential (if out of date) and, on the Stokes path, the flow matrix assembled and
+    /// factorised (if out of date). With `options.overlap_potential` and both out of date,
+    /// the potential is solved on a second thread meanwhile: the two depend only on the
+    /// mesh, and each is computed exactly as [`Self::solve_flow`] would (same bits). A
+    /// coupled window calls this once per mesh move (the coupler's `prepare` stage).
+    pub fn prepare(&mut self, dt: f64) -> Result<(), FluidError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FluidError::InvalidParameter {
+                field: "dt",
+                message: format!("time step must be finite and > 0 s, got {dt}"),
+            });
+        }
+        let pot_stale =
+            self.potential.is_some() && self.potential_version != Some(self.geometry_version);
+        if self.effects.convection {
+            // Navier–Stokes factorises inside its nonlinear loop.
+            return self.solve_potential();
+        }
+        let dt = self.effects.fluid_inertia.then_some(dt);
+        let (mass_coef, history, explicit_ale) = self.flow_inputs(dt);
+        let matrix_stale =
+            self.matrix_key != Some((self.geometry_version, mass_coef.to_bits()));
+        if !(pot_stale && matrix_stale && self.options.overlap_potential) {
+            self.solve_potential()?;
+            return self.ensure_stokes_system(dt, mass_coef, history.as_deref(), explicit_ale);
+        }
+        let mut pot = self.potential.take().expect("potential is stale, so it exists");
+        let mesh = self.mesh.clone();
+        let coords = self.coords.clone();
+        let (pot, pot_result, flow_result) = std::thread::scope(|scope| {
+            let worker = scope.spawn(move || {
+                let t0 = Instant::now();
+                let r = pot.solve(&mesh, &coords).map(|_| t0.elapsed().as_secs_f64());
+                (pot, r)
+            });
+            let flow = self.ensure_stokes_system(dt, mass_coef, history.as_deref(), explicit_ale);
+            let (pot, r) = worker.join().expect("potential thread panicked");
+            (pot, r, flow)
+        });
+        self.potential = Some(pot);
+        let seconds = pot_result?;
+        self.finish_potential(seconds);
+        flow_result
     }
 
     /// Dirichlet values (nondimensional) for all dofs; zero where free.
@@ -858,9 +912,22 @@ impl FluidSolver {
         check_finite("interface_velocity", interface_velocity)?;
         self.solve_potential()?;
         let g = self.dirichlet_values(interface_velocity)?;
+        if self.effects.convection {
+            let (mass_coef, history) = self.inertia_data(dt);
+            self.solve_navier_stokes(dt, mass_coef, history.as_deref(), &g)?;
+        } else {
+            let (mass_coef, history, explicit_ale) = self.flow_inputs(dt);
+            self.solve_stokes(dt, mass_coef, history.as_deref(), explicit_ale, &g)?;
+        }
+        self.normalise_pressure();
+        self.interface_forces()
+    }
+
+    /// The mass coefficient Re·α₀/Δt and the BDF history of the time derivative
+    /// (nondimensional) for a step `dt` (s); (0, None) without inertia.
+    fn inertia_data(&self, dt: Option<f64>) -> (f64, Option<Vec<[f64; 2]>>) {
         let re = self.params.reynolds();
-        // inertia data
-        let (mass_coef, history) = match dt {
+        match dt {
             Some(dt) if re > 0.0 => {
                 let dtn = dt / self.params.time_scale();
                 let (a0, a1, a2) = self.bdf_coefficients(dt);
@@ -879,10 +946,14 @@ impl FluidSolver {
                 (re * a0 / dtn, Some(h))
             }
             _ => (0.0, None),
-        };
-        if self.effects.convection {
-            self.solve_navier_stokes(dt, mass_coef, history.as_deref(), &g)?;
-        } else {
+        }
+    }
+
+    /// The Stokes path's inputs for a step `dt`: [`Self::inertia_data`] and whether the
+    /// ALE convection is taken explicitly (then `u_star` is set).
+    fn flow_inputs(&mut self, dt: Option<f64>) -> (f64, Option<Vec<[f64; 2]>>, bool) {
+        let (mass_coef, history) = self.inertia_data(dt);
+        {
             let explicit_ale = history.is_some()
                 && self
                     .mesh_velocity
@@ -906,10 +977,8 @@ impl FluidSolver {
                     _ => self.u_n.clone(),
                 };
             }
-            self.solve_stokes(dt, mass_coef, history.as_deref(), explicit_ale, &g)?;
+            (mass_coef, history, explicit_ale)
         }
-        self.normalise_pressure();
-        self.interface_forces()
     }
 
     /// Assemble into `a_full` (if `matrix`) and `rhs_full`.
@@ -1155,6 +1224,23 @@ impl FluidSolver {
         explicit_ale: bool,
         g: &[f64],
     ) -> Result<(), FluidError> {
+        self.ensure_stokes_system(dt, mass_coef, history, explicit_ale)?;
+        let mut rhs = std::mem::take(&mut self.solution);
+        self.lifted_rhs_into(g, &mut rhs);
+        let r = self.back_substitute(false, &mut rhs);
+        self.solution = rhs;
+        r
+    }
+
+    /// The Stokes matrix assembled and factorised if the geometry or Δt changed, the
+    /// volume right-hand side assembled if one of its inputs changed.
+    fn ensure_stokes_system(
+        &mut self,
+        dt: Option<f64>,
+        mass_coef: f64,
+        history: Option<&[[f64; 2]]>,
+        explicit_ale: bool,
+    ) -> Result<(), FluidError> {
         let key = (self.geometry_version, mass_coef.to_bits());
         let rhs_key = (self.rhs_version, dt.map(f64::to_bits), explicit_ale);
         if self.matrix_key != Some(key) {
@@ -1168,11 +1254,7 @@ impl FluidSolver {
             self.assemble(false, mass_coef, history, explicit_ale, None)?;
             self.rhs_key = Some(rhs_key);
         }
-        let mut rhs = std::mem::take(&mut self.solution);
-        self.lifted_rhs_into(g, &mut rhs);
-        let r = self.back_substitute(false, &mut rhs);
-        self.solution = rhs;
-        r
+        Ok(())
     }
 
     /// `out = Re ((u − u_mesh)·∇)u` tested with the P2 velocity basis (velocity rows;
@@ -1692,6 +1774,63 @@ impl FluidSolver {
 mod tests {
     use super::*;
     use fem_kernel::meshgen::structured::rectangle;
+
+    /// `prepare` (potential and Stokes factorisation, on two threads with
+    /// `overlap_potential`, or one after the other) followed by `solve_flow` gives the
+    /// same bits as `solve_flow` alone, over two windows of a moving mesh with two
+    /// interface velocities each (electric + DEP + electroosmosis + inertia: the potential
+    /// feeds the slip and the forces, the mesh velocity the explicit ALE term).
+    #[test]
+    fn prepare_overlapped_or_not_gives_solve_flow_bits() {
+        let (mesh, iface) = crate::bench::seed_mesh(2.0).unwrap();
+        let build = |overlap: bool| {
+            FluidSolver::new(
+                mesh.clone(),
+                iface.clone(),
+                FluidParams::seed_water(),
+                FluidEffects {
+                    electric: true,
+                    dep: true,
+                    electroosmosis: true,
+                    fluid_inertia: true,
+                    ..Default::default()
+                },
+                FlowBoundaryConditions::seed_channel(),
+                Some(ElectricBoundaryConditions::inlet_outlet(1.0)),
+                FluidSolverOptions {
+                    overlap_potential: overlap,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+        };
+        let mut solvers = [build(false), build(false), build(true)];
+        let dt = 1e-4;
+        let n_if = iface.len();
+        for w in 0..2 {
+            let shift = 1e-8 * (w + 1) as f64;
+            let x: Vec<[f64; 2]> = mesh.nodes.iter().map(|p| [p[0] + shift, p[1]]).collect();
+            let v = vec![[shift / dt, 0.0]; x.len()];
+            let mut results = Vec::new();
+            for (k, s) in solvers.iter_mut().enumerate() {
+                s.set_mesh_motion(&x, &v).unwrap();
+                if k > 0 {
+                    s.prepare(dt).unwrap();
+                }
+                let mut out = Vec::new();
+                for it in 0..2 {
+                    let vi = vec![[1e-4 * (1.0 + it as f64), -2e-5]; n_if];
+                    let f = s.solve_flow(dt, &vi).unwrap();
+                    out.push((f.hydrodynamic, f.electric, s.velocity(), s.pressure()));
+                }
+                s.accept_step();
+                results.push(out);
+            }
+            assert!(solvers[1].timings().n_factorizations == solvers[0].timings().n_factorizations);
+            assert_eq!(results[0], results[1], "prepare then solve_flow, window {w}");
+            assert_eq!(results[0], results[2], "prepare on two threads, window {w}");
+        }
+    }
 
     /// Navier–Stokes with the held factor (default) against the reference path that
     /// refactorises the Picard/Newton matrix at every iteration, on the seed channel +
