@@ -4,8 +4,8 @@
 //! the same run when its venv exists (`benches/peers/README.md`). Medians over repeats.
 //!
 //! `cargo bench -p fluid-solver --bench stokes` (optional argument: repeats, default 3;
-//! `--no-peer` skips DOLFINx; `--pair-pressures` orders with
-//! `FluidSolverOptions::pair_constrained_pressures`).
+//! `--no-peer` skips DOLFINx; `--no-pair-pressures` turns off
+//! `FluidSolverOptions::pair_constrained_pressures`, the solver's default).
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -24,7 +24,7 @@ fn main() {
             "DOLFINx peer: not run (no venv at $EKFSI_DOLFINX_VENV or fluid-solver/benches/peers/.venv; see benches/peers/README.md)"
         ),
     }
-    let pairing = args.iter().any(|a| a == "--pair-pressures");
+    let pairing = !args.iter().any(|a| a == "--no-pair-pressures");
     let rows = fluid_solver::bench::stokes_benchmark(
         &fluid_solver::bench::RESOLUTIONS,
         repeats,
