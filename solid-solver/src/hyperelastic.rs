@@ -1,7 +1,7 @@
 //! Finite-strain solid on P2 triangles: total Lagrangian, plane strain, Newton
 //! with the consistent tangent and a backtracking line search.
 //!
-//! # Weak form (seed eqs. 9–12, DESIGN.md §1)
+//! # Weak form (seed eqs. 9–12, docs/model.md §6)
 //!
 //! Unknowns: displacement `u` (P2, every node) and, for mixed laws, pressure
 //! `p` (P1, every vertex). With `P(F)` the law's first Piola–Kirchhoff stress
@@ -36,17 +36,13 @@
 //! interface forces — first takes chord steps `K_old δ = −r`, each kept only if it
 //! cuts `|r|` at least 4-fold; otherwise a fresh tangent is factorised at that
 //! point. A chord step that cuts |r| by less than 10× while more than 3 further steps at
-//! that rate would be needed also ends the chord sequence: factors of an old tangent
-//! (windows ago, before the particle deformed) contract at ~0.17 per step, and one fresh
-//! factorisation is cheaper than 8–13 such steps (fig. 7b, 20 windows: 7.8 → 5.5 chord
-//! steps and 16 → 20 factorisations per 91 solves). With the interface damping of a
-//! Robin–Neumann coupling (`solve_step_robin`) the held factors remember which damping
-//! their tangent contained and are only reused with that one.
-//! Measured on the fig. 7b capsule (6396 dofs, 2-core machine): a fresh
-//! solve is one factorisation (≈ 14 ms) plus ~5 chord steps; in later windows most
-//! coupling iterations need no factorisation at all. When the sign-regularised
-//! LDLᵀ fails or its refined solve stays inaccurate (indefinite tangent: backward
-//! error 1e-3 was seen at t = 12.4 ms), the tangent is refactorised with LU.
+//! that rate would be needed also ends the chord sequence (factors of a tangent from
+//! windows ago contract too slowly to beat one fresh factorisation). With the interface
+//! damping of a Robin–Neumann coupling (`solve_step_robin`) the held factors remember
+//! which damping their tangent contained and are only reused with that one. When the
+//! sign-regularised LDLᵀ fails or its refined solve stays inaccurate (an indefinite
+//! tangent), the tangent is refactorised with LU. What this saves, measured: the
+//! "Performance notes" of `docs/architecture.md`; the behaviour: `tests/chord.rs`.
 //!
 //! # Scaling
 //!
@@ -648,9 +644,11 @@ impl HyperelasticSolid {
                     (Mat2::zeros(), Tangent::zeros())
                 } else {
                     let fa = if mode.af == 0.0 { f1 } else { grad(&ua) };
-                    let (pk, t) = self.material.stress_and_tangent(&fa);
+                    let (mut pk, mut t) = self.material.stress_and_tangent(&fa);
                     let inv_s = 1.0 / self.stress_scale;
-                    (pk * inv_s, t * (inv_s * w_el))
+                    pk *= inv_s;
+                    t *= inv_s * w_el;
+                    (pk, t)
                 };
                 let lq = self.q_l[q];
                 let pq = lq[0] * pl[0] + lq[1] * pl[1] + lq[2] * pl[2];
@@ -688,7 +686,7 @@ impl HyperelasticSolid {
                 // effective tangent D_iJkL = A_iJkL − p ∂cof_iJ/∂F_kL
                 let mut dmat = tangent;
                 if self.mixed && !mode.mass_only {
-                    dmat -= COFACTOR_DERIVATIVE * pq;
+                    dmat.zip_apply(&COFACTOR_DERIVATIVE, |d, c| *d -= pq * c);
                 }
                 for a in 0..6 {
                     for i in 0..2 {
