@@ -358,6 +358,7 @@ pub fn run(
     let mut iters_sum = 0usize;
     let mut windows_this_run = 0usize;
     let failures_at_start = state.failures;
+    let control = crate::fsi::time_error_control(scene);
     while state.t < end - tol_t {
         if crate::interrupt::requested() {
             bar.abandon();
@@ -373,6 +374,11 @@ pub fn run(
         let mut dt = state.dt.min(target - state.t);
         if target - state.t - dt < 1e-6 * scene.time.step {
             dt = target - state.t;
+        } else if control.is_some() && target - state.t < 2.0 * dt {
+            // Error control: reach the output time in two equal windows rather than a full
+            // one and a sliver (a sliver's step ratio breaks variable-step BDF2's bound
+            // ω < 1 + √2 on the window after it).
+            dt = 0.5 * (target - state.t);
         }
         if resumed.is_some() && windows_this_run == 0 && state.failures == failures_at_start {
             // How long the restart took (set-up + state import; no replay): the first window
@@ -489,17 +495,11 @@ pub fn run(
             )?;
             state.next_output += 1;
         }
-        state.dt = match (scene.time.tolerance, report.suggested_dt) {
-            // Error control: the controller's proposal. A window clipped to an output time says
-            // nothing about the planned dt unless its error asks for a step below the clipped
-            // one: otherwise the planned dt goes on (growing from the clipped step by at most
-            // ×2 would halve the step after every output time).
-            (Some(_), Some(next)) if clipped => {
-                if next < dt {
-                    next
-                } else {
-                    state.dt
-                }
+        state.dt = match (&control, report.suggested_dt) {
+            // Error control: the controller's proposal. A window shortened to end at an output
+            // time is judged at the planned dt, with its error scaled to that step.
+            (Some(c), Some(_)) if clipped => {
+                c.next_after_short(state.dt, dt, report.error_estimate)
             }
             (Some(_), Some(next)) => next,
             // Fixed step: grow back by ×2 after a retry.

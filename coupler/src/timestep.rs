@@ -106,6 +106,16 @@ impl TimeErrorControl {
         dt.clamp(self.min_step, self.max_step)
     }
 
+    /// Step ratio `η = s (tol/err)^{1/p}` for a window with relative error `err`: the
+    /// relative estimate is a local error per unit step, `∝ hᵖ`.
+    fn eta(&self, err: f64) -> f64 {
+        if err > 0.0 {
+            self.safety * (self.tolerance / err).powf(1.0 / self.order as f64)
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// The controller's decision for a window of length `dt` (s) with relative error
     /// estimate `error` (`None`: not enough history).
     pub fn decide(&self, dt: f64, error: Option<f64>) -> StepDecision {
@@ -114,11 +124,7 @@ impl TimeErrorControl {
                 next_dt: self.clamp(dt),
             };
         };
-        let eta = if err > 0.0 {
-            self.safety * (self.tolerance / err).powf(1.0 / (self.order as f64 + 1.0))
-        } else {
-            f64::INFINITY
-        };
+        let eta = self.eta(err);
         if err > self.tolerance {
             if dt > self.min_step * (1.0 + 1e-9) {
                 return StepDecision::Reject {
@@ -140,7 +146,38 @@ impl TimeErrorControl {
             next_dt: self.clamp(dt * factor),
         }
     }
+
+    /// The next dt after an accepted window shortened to `dt` (s) to end at an output time,
+    /// while the controller had planned `planned` (s): the window's error is scaled to the
+    /// planned step (`err ∝ hᵖ`) and the planned step is judged on it. A short window says
+    /// little about the step on its own: judged on itself, the growth limit would halve the
+    /// step after every output time.
+    pub fn next_after_short(&self, planned: f64, dt: f64, error: Option<f64>) -> f64 {
+        let Some(err) = error else {
+            return self.clamp(planned);
+        };
+        let scaled = err * (planned / dt).powi(self.order as i32);
+        match self.decide(planned, Some(scaled)) {
+            StepDecision::Accept { next_dt } => next_dt,
+            StepDecision::Reject { retry_dt } => retry_dt,
+        }
+    }
+
+    /// Largest relative coupling residual `‖r‖ / ‖dₙ₊₁ − dₙ‖` the coupler accepts under this
+    /// control ([`COUPLING_FRACTION`] × tolerance).
+    pub fn coupling_limit(&self) -> f64 {
+        COUPLING_FRACTION * self.tolerance
+    }
 }
+
+/// Under error control a window's coupling iteration must also converge to
+/// `‖r‖ ≤ COUPLING_FRACTION · tolerance · ‖dₙ₊₁ − dₙ‖` (the displacement residual against
+/// the window's motion, the norm of the error test), as CVODE ties its Newton tolerance to its
+/// local error test. The accepted displacement is off the fixed point by up to a few times
+/// `‖r‖` and the third divided difference amplifies that noise by about 2; with the coupling
+/// at tolerance / 10 the estimate of fig. 7b measured 2–9 × the coupling residual, i.e. the
+/// coupling, not the time step (README "What accuracy costs in time").
+pub const COUPLING_FRACTION: f64 = 0.01;
 
 /// What the controller says about a converged window.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -267,8 +304,8 @@ mod tests {
     fn controller_rejects_holds_grows_and_clamps() {
         let c = TimeErrorControl::new(1e-3, 2, 1e-6, 1e-3);
         c.validate().unwrap();
-        // 8× the tolerance: η = 0.9 · 0.5 = 0.45 → reject at 0.45 dt.
-        match c.decide(1e-4, Some(8e-3)) {
+        // 4× the tolerance: η = 0.9 · (1/4)^{1/2} = 0.45 → reject at 0.45 dt.
+        match c.decide(1e-4, Some(4e-3)) {
             StepDecision::Reject { retry_dt } => assert!((retry_dt - 0.45e-4).abs() < 1e-15),
             d => panic!("{d:?}"),
         }
@@ -305,6 +342,111 @@ mod tests {
             TimeErrorControl::new(1e-3, 2, 1e-3, 1e-6),
         ] {
             assert!(bad.validate().is_err());
+        }
+    }
+
+    /// Variable-step BDF2 (BDF1 first step) of `y' = g(t)`, `y(0) = 0`, to `t_end` under
+    /// `control`, windows shortened to land on `t_end` as the runner does
+    /// (`cases/src/runner.rs`). The estimate skips the initial level, as the coupler does.
+    /// Returns (y(t_end), accepted windows, rejected windows, times of the rejections).
+    fn integrate(
+        g: &dyn Fn(f64) -> f64,
+        control: &TimeErrorControl,
+        t_end: f64,
+        dt0: f64,
+    ) -> (f64, usize, usize, Vec<f64>) {
+        let (mut times, mut ys) = (vec![0.0], vec![0.0]);
+        let (mut planned, mut rejected_at) = (dt0, Vec::new());
+        while *times.last().unwrap() < t_end * (1.0 - 1e-12) {
+            let t = *times.last().unwrap();
+            let remaining = t_end - t;
+            let mut dt = planned.min(remaining);
+            if remaining - dt < 1e-9 * remaining {
+                dt = remaining;
+            } else if remaining < 2.0 * dt {
+                dt = 0.5 * remaining;
+            }
+            let short = dt < planned * (1.0 - 1e-9);
+            let (n, tn1) = (ys.len() - 1, t + dt);
+            let y = if n == 0 {
+                ys[0] + dt * g(tn1)
+            } else {
+                let w = dt / (t - times[n - 1]);
+                let a0 = (1.0 + 2.0 * w) / ((1.0 + w) * dt);
+                let a1 = -(1.0 + w) / dt;
+                let a2 = w * w / ((1.0 + w) * dt);
+                (g(tn1) - a1 * ys[n] - a2 * ys[n - 1]) / a0
+            };
+            let mut ts: Vec<f64> = times[1..].to_vec();
+            ts.push(tn1);
+            let mut levels: Vec<Vec<f64>> = ys[1..].iter().map(|v| vec![*v]).collect();
+            levels.push(vec![y]);
+            let refs: Vec<&[f64]> = levels.iter().map(|v| v.as_slice()).collect();
+            let err = relative_local_error(&ts, &refs, control.order, 0.0);
+            match control.decide(dt, err) {
+                StepDecision::Reject { retry_dt } => {
+                    rejected_at.push(t);
+                    planned = retry_dt;
+                }
+                StepDecision::Accept { next_dt } => {
+                    times.push(tn1);
+                    ys.push(y);
+                    planned = if short {
+                        control.next_after_short(planned, dt, err)
+                    } else {
+                        next_dt
+                    };
+                }
+            }
+        }
+        let rejected = rejected_at.len();
+        (*ys.last().unwrap(), times.len() - 1, rejected, rejected_at)
+    }
+
+    /// What `tolerance` means on a neutral mode (a free particle's position, y' = g(t)): where
+    /// the step is error-limited all along (a decaying start-up transient, as on fig. 7b),
+    /// the error of the accumulated displacement relative to the accumulated motion lies
+    /// within 3× of the tolerance at 1e-2, 1e-3 and 1e-4, and tighter tolerances take more
+    /// windows. A step change of the velocity is rejected and redone smaller, and the error
+    /// stays below 3× the tolerance (far below it: the constant velocities on either side
+    /// are exact for BDF2, so only the motion through the step carries error).
+    #[test]
+    fn global_error_follows_the_tolerance_on_a_scalar_ode() {
+        // Velocity 1 + 4 e^{-t/τ}, τ = 0.1, to t = 1: exact y = t + 0.4 (1 − e^{-t/τ}).
+        let tau = 0.1;
+        let g = |t: f64| 1.0 + 4.0 * (-t / tau).exp();
+        let exact = 1.0 + 0.4 * (1.0 - (-1.0f64 / tau).exp());
+        let mut last_windows = 0;
+        for tol in [1e-2, 1e-3, 1e-4] {
+            let c = TimeErrorControl::new(tol, 2, 1e-8, 0.25);
+            let (y, windows, rejected, _) = integrate(&g, &c, 1.0, 1e-5);
+            let ratio = (y - exact).abs() / exact / tol;
+            eprintln!(
+                "decay tol {tol:e}: windows {windows}, rejected {rejected}, error/tol {ratio:.3}"
+            );
+            assert!(
+                (1.0 / 3.0..=3.0).contains(&ratio),
+                "tol {tol:e}: relative error {:.3e} is {ratio:.3} × tol",
+                (y - exact).abs() / exact
+            );
+            assert!(windows > last_windows, "tol {tol:e}: {windows} windows");
+            last_windows = windows;
+        }
+        // A step of the velocity from 1 to 2 over a width 1e-3 at t = 0.5.
+        let w = 1e-3;
+        let g = |t: f64| 1.5 + 0.5 * ((t - 0.5) / w).tanh();
+        let y_of = |t: f64| 1.5 * t + 0.5 * w * ((t - 0.5) / w).cosh().ln();
+        let exact = y_of(1.0) - y_of(0.0);
+        for tol in [1e-2, 1e-3, 1e-4] {
+            let c = TimeErrorControl::new(tol, 2, 1e-8, 0.25);
+            let (y, windows, rejected, at) = integrate(&g, &c, 1.0, 1e-5);
+            let ratio = (y - exact).abs() / exact / tol;
+            eprintln!("step tol {tol:e}: windows {windows}, rejected {rejected} at {at:?}, error/tol {ratio:.3}");
+            assert!(
+                rejected > 0 && at.iter().all(|t| (0.3..0.51).contains(t)),
+                "tol {tol:e}: rejections at {at:?}"
+            );
+            assert!(ratio <= 3.0, "step, tol {tol:e}: error {ratio:.3} × tol");
         }
     }
 }

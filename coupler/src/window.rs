@@ -42,6 +42,9 @@ pub struct CouplerCheckpoint {
     /// Largest value norm seen per block (reference of `RelativeTo::RunningMax`).
     #[serde(default)]
     pub running_max: Vec<f64>,
+    /// How many of the newest history levels lie on one smooth stretch of the path (see
+    /// [`Coupler::error_estimate`]).
+    pub smooth_levels: usize,
     /// Name of the acceleration that wrote `acceleration_state`.
     pub acceleration: String,
     /// The acceleration's serialised state (quasi-Newton history included).
@@ -77,6 +80,10 @@ pub struct Coupler {
     pub(crate) window: u64,
     /// Accepted states (dt, state), newest last; at most 4 kept (the initial state has dt 0).
     history: VecDeque<(f64, InterfaceState)>,
+    /// How many of the newest `history` levels the time-error estimate may use: those since
+    /// the last kink of the path (the impulsive start: none of the initial state; a remesh:
+    /// the level at the start of the remeshed window and later ones).
+    smooth_levels: usize,
     running_max: Vec<f64>,
     last_report: Option<WindowReport>,
     /// Robin–Neumann interface damping (N s/m per flat entry), `None` for Dirichlet–Neumann.
@@ -199,6 +206,7 @@ impl Coupler {
             time: 0.0,
             window: 0,
             history,
+            smooth_levels: 0,
             running_max: vec![0.0; 2],
             last_report: None,
         })
@@ -221,6 +229,7 @@ impl Coupler {
         }
         self.history.clear();
         self.history.push_back((0.0, state));
+        self.smooth_levels = 0;
         Ok(())
     }
 
@@ -261,6 +270,7 @@ impl Coupler {
             time: self.time,
             history: self.history.iter().cloned().collect(),
             running_max: self.running_max.clone(),
+            smooth_levels: self.smooth_levels,
             acceleration: self.acceleration.name().to_string(),
             acceleration_state: self.acceleration.checkpoint(),
         }
@@ -289,6 +299,7 @@ impl Coupler {
         self.window = c.window;
         self.time = c.time;
         self.history = c.history.iter().cloned().collect();
+        self.smooth_levels = c.smooth_levels;
         if c.running_max.len() == self.running_max.len() {
             self.running_max.clone_from(&c.running_max);
         }
@@ -670,6 +681,21 @@ impl Coupler {
             };
             rel.push((reference > 0.0).then(|| norms[b] / reference));
             all_met &= crit.is_met(norms[b], reference);
+            if let (Some(control), BlockKind::Displacement) = (&self.config.time_error, block.kind)
+            {
+                // The time-error estimate differences the converged displacements: their
+                // coupling error must sit well below its tolerance (crate::timestep).
+                let range = self.layout.range(b);
+                let motion = norm(
+                    &x_tilde[range]
+                        .iter()
+                        .zip(&run.accepted.displacement)
+                        .map(|(a, b)| a - b)
+                        .collect::<Vec<_>>(),
+                );
+                all_met &=
+                    norms[b] <= crit.absolute || norms[b] <= control.coupling_limit() * motion;
+            }
         }
         debug!(window = self.window, iteration = it, residuals = ?norms, relative = ?rel, "coupling iteration");
         let first = &run.report.residual_norms;
@@ -778,6 +804,11 @@ impl Coupler {
             return Err(self.reject(run, err));
         }
         self.acceleration.converged_window();
+        self.smooth_levels = if run.report.remeshed {
+            2
+        } else {
+            (self.smooth_levels + 1).min(8)
+        };
         let dt = run.dt;
         self.history.push_back((
             dt,
@@ -807,13 +838,16 @@ impl Coupler {
     }
 
     /// Relative local time error of the window ending with displacement `d` (m), from the
-    /// accepted windows (not the initial state, see [`crate::timestep`]).
+    /// accepted levels since the last kink of the path: not the initial state (impulsive
+    /// start), nor levels before a remeshed window's start — the remesh's transfer of the
+    /// flow perturbs the forces by the mesh error, a kink no smaller step removes (see
+    /// [`crate::timestep`]).
     fn error_estimate(&self, dt: f64, d: &[f64], order: usize, floor: f64) -> Option<f64> {
         // Times of the accepted levels, newest last, ending at self.time.
         let mut times = Vec::new();
         let mut levels: Vec<&[f64]> = Vec::new();
         let mut t = self.time;
-        for (h, s) in self.history.iter().rev() {
+        for (h, s) in self.history.iter().rev().take(self.smooth_levels) {
             if *h <= 0.0 {
                 break;
             }
