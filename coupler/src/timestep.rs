@@ -147,6 +147,35 @@ impl TimeErrorControl {
         }
     }
 
+    /// [`TimeErrorControl::decide`] for a window redone after a rejection at
+    /// `previous = (dt, error)` of the same window. When the error did not fall with the step
+    /// at least at half the rate `hᵖ` predicts (in logarithm) and lies within 2 × the
+    /// tolerance, it is not the integrator's truncation error but a kink of the path inside
+    /// the span of the estimate (a remesh's transfer, a mesh repair): a smaller step would
+    /// not remove it. The window is then accepted with its dt (`true`: the caller restarts
+    /// the estimate's history at the window start, as after a remesh).
+    pub fn decide_retry(
+        &self,
+        dt: f64,
+        error: Option<f64>,
+        previous: Option<(f64, f64)>,
+    ) -> (StepDecision, bool) {
+        if let (Some(err), Some((dt0, err0))) = (error, previous) {
+            if err > self.tolerance && err <= 2.0 * self.tolerance && dt < dt0 && err0 > 0.0 {
+                let predicted = (dt / dt0).powi(self.order as i32);
+                if err / err0 > predicted.sqrt() {
+                    return (
+                        StepDecision::Accept {
+                            next_dt: self.clamp(dt),
+                        },
+                        true,
+                    );
+                }
+            }
+        }
+        (self.decide(dt, error), false)
+    }
+
     /// The next dt after an accepted window shortened to `dt` (s) to end at an output time,
     /// while the controller had planned `planned` (s): the window's error is scaled to the
     /// planned step (`err ∝ hᵖ`) and the planned step is judged on it. A short window says
@@ -333,6 +362,22 @@ mod tests {
             c.decide(1e-6, Some(1.0)),
             StepDecision::Accept { next_dt: 1e-6 }
         );
+        // A retry whose error hardly fell with the step (1.6e-3 at 1e-4 s, 1.5e-3 at 0.5e-4 s;
+        // h² predicts 0.4e-3) is a kink: accepted with its dt. One that fell as h² predicts
+        // but is still above the tolerance is rejected again.
+        assert_eq!(
+            c.decide_retry(0.5e-4, Some(1.5e-3), Some((1e-4, 1.6e-3))),
+            (StepDecision::Accept { next_dt: 0.5e-4 }, true)
+        );
+        assert!(matches!(
+            c.decide_retry(0.5e-4, Some(1.2e-3), Some((1e-4, 4.8e-3))),
+            (StepDecision::Reject { .. }, false)
+        ));
+        // Far above the tolerance it is never taken for a kink.
+        assert!(matches!(
+            c.decide_retry(0.5e-4, Some(5e-3), Some((1e-4, 5.1e-3))),
+            (StepDecision::Reject { .. }, false)
+        ));
         // No estimate: keep dt.
         assert_eq!(c.decide(3e-4, None), StepDecision::Accept { next_dt: 3e-4 });
         // Bad fields name themselves.
@@ -357,6 +402,7 @@ mod tests {
     ) -> (f64, usize, usize, Vec<f64>) {
         let (mut times, mut ys) = (vec![0.0], vec![0.0]);
         let (mut planned, mut rejected_at) = (dt0, Vec::new());
+        let mut previous = None;
         while *times.last().unwrap() < t_end * (1.0 - 1e-12) {
             let t = *times.last().unwrap();
             let remaining = t_end - t;
@@ -383,12 +429,16 @@ mod tests {
             levels.push(vec![y]);
             let refs: Vec<&[f64]> = levels.iter().map(|v| v.as_slice()).collect();
             let err = relative_local_error(&ts, &refs, control.order, 0.0);
-            match control.decide(dt, err) {
+            let (decision, kink) = control.decide_retry(dt, err, previous);
+            assert!(!kink, "a smooth path taken for a kink at t = {t}");
+            match decision {
                 StepDecision::Reject { retry_dt } => {
                     rejected_at.push(t);
                     planned = retry_dt;
+                    previous = err.map(|e| (dt, e));
                 }
                 StepDecision::Accept { next_dt } => {
+                    previous = None;
                     times.push(tn1);
                     ys.push(y);
                     planned = if short {

@@ -84,6 +84,8 @@ pub struct Coupler {
     /// the last kink of the path (the impulsive start: none of the initial state; a remesh:
     /// the level at the start of the remeshed window and later ones).
     smooth_levels: usize,
+    /// (time, dt, error) of the last attempt rejected by the time-error control.
+    last_rejection: Option<(f64, f64, f64)>,
     running_max: Vec<f64>,
     last_report: Option<WindowReport>,
     /// Robin–Neumann interface damping (N s/m per flat entry), `None` for Dirichlet–Neumann.
@@ -207,6 +209,7 @@ impl Coupler {
             window: 0,
             history,
             smooth_levels: 0,
+            last_rejection: None,
             running_max: vec![0.0; 2],
             last_report: None,
         })
@@ -770,16 +773,32 @@ impl Coupler {
     /// window when it exceeds the tolerance; otherwise both participants accept.
     fn accept(&mut self, mut run: WindowRun, e: Evaluation) -> Result<WindowReport, CouplingError> {
         run.report.converged = true;
+        let mut kink = false;
         if let Some(control) = self.config.time_error {
-            let error = self.error_estimate(
-                run.dt,
-                &e.motion.displacement,
-                control.order,
-                control.absolute_floor,
-            );
+            // A window that remeshed has no estimate: its path kinks at the window start.
+            let error = if run.report.remeshed {
+                None
+            } else {
+                self.error_estimate(
+                    run.dt,
+                    &e.motion.displacement,
+                    control.order,
+                    control.absolute_floor,
+                )
+            };
             run.report.error_estimate = error;
-            match control.decide(run.dt, error) {
+            let previous = self
+                .last_rejection
+                .filter(|(t, _, _)| *t == self.time)
+                .map(|(_, h, err)| (h, err));
+            let (decision, is_kink) = control.decide_retry(run.dt, error, previous);
+            kink = is_kink;
+            if kink {
+                info!(window = self.window, dt = run.dt, error = ?error, ?previous, "time-error estimate did not fall with the step: a kink of the path, window accepted and the estimate restarts");
+            }
+            match decision {
                 StepDecision::Reject { retry_dt } => {
+                    self.last_rejection = error.map(|err| (self.time, run.dt, err));
                     run.report.suggested_dt = Some(retry_dt);
                     let err = CouplingError::StepRejected {
                         window: self.window,
@@ -804,7 +823,8 @@ impl Coupler {
             return Err(self.reject(run, err));
         }
         self.acceleration.converged_window();
-        self.smooth_levels = if run.report.remeshed {
+        self.last_rejection = None;
+        self.smooth_levels = if run.report.remeshed || kink {
             2
         } else {
             (self.smooth_levels + 1).min(8)
