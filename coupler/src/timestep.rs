@@ -1,6 +1,28 @@
 //! Error-controlled time windows: a local error estimate of the interface motion and the
 //! step-size controller that picks each window's dt from it.
 //!
+//! ## What `tolerance` means
+//! `tolerance` (dimensionless) bounds, per window, the **relative error of the interface
+//! velocity**:
+//!
+//! ```text
+//! err = ‖e‖ / (‖d(tₙ₊₁) − d(tₙ)‖ + floor)   ≤ tolerance
+//! ```
+//!
+//! with `d` the interface displacement (every component of every interface node, the rigid
+//! translation included), `e` the integrator's local truncation error of `d` over the window
+//! (below) and RMS norms over the interface entries. `‖e‖/h` is the error of the window's
+//! mean velocity and `‖d(tₙ₊₁) − d(tₙ)‖/h` that velocity, so `err` is a local error per unit
+//! step, `∝ hᵖ`: where the step is error-limited, a tolerance 10× tighter costs about
+//! `10^{1/p}` (√10 for BDF2) × the windows. There, the instantaneous velocity- and shape-like
+//! outputs carry an error of the order of the tolerance; quantities accumulated over the run
+//! (a mean velocity, a travelled distance) collect it only over the error-limited part of the
+//! path and come out lower (measured on fig. 7b: README "What accuracy costs in time"; on a
+//! scalar ODE: the tests below). Floors no step removes: the coupling (converged to
+//! [`COUPLING_FRACTION`] × tolerance of the window's motion,
+//! [`TimeErrorControl::coupling_limit`]), remeshing (a remesh transfers the flow by
+//! interpolation), and the spatial error.
+//!
 //! ## Estimate
 //! The coupled window ends with the converged interface displacement `d(tₙ₊₁)`. For a time
 //! integrator of order `p` (1: BDF1, 2: BDF2; both L-stable) the local error of one step is,
@@ -13,26 +35,30 @@
 //!
 //! with `d[…]` the divided differences of the accepted window ends (the derivative error of
 //! the interpolating polynomial at `tₙ₊₁`, divided by the leading BDF coefficient). The
-//! relative error is `‖e‖ / (‖d(tₙ₊₁) − d(tₙ)‖ + floor)`: the error relative to the motion of
-//! this window, i.e. about the relative error of the interface velocity. The window needs
-//! `p + 1` accepted levels before it; the initial state is not one of them — an impulsive
-//! start makes the path kink at t = 0, and a divided difference through the kink measures the
-//! kink, not the integrator. Windows without enough history keep their dt.
+//! window needs `p + 1` accepted levels before it on one smooth stretch of the path: not the
+//! initial state (an impulsive start makes the path kink at t = 0, and a divided difference
+//! through the kink measures the kink, not the integrator), nor levels before a window that
+//! remeshed, and a window that remeshed has no estimate (the coupler, `window.rs`). Windows
+//! without an estimate keep their dt.
 //!
 //! ## Controller
-//! The elementary controller `η = s (tol/err)^{1/(p+1)}` (safety `s` = 0.9), as used for BDF
-//! by SUNDIALS' CVODE and COMSOL, with
-//! - **reject** when `err > tol`: redo the window with `dt · clamp(η, 0.2, 0.9)`;
+//! The elementary controller `η = s (tol/err)^{1/p}` (safety `s` = 0.9; the exponent is
+//! `1/p` because `err` is per unit step: CVODE's `1/(p+1)` belongs to an error per step), with
+//! - **reject** when `err > tol`: redo the window with `dt · clamp(η, 0.2, 0.9)`; a retry
+//!   whose error hardly fell with the step and lies within 2 × tol is a kink of the path
+//!   ([`TimeErrorControl::decide_retry`]): accepted, and the estimate restarts;
 //! - **accept** otherwise, and for the next window: hold dt while `1 ≤ η < 1.5` (a changed dt
 //!   costs the quasi-Newton columns of earlier windows and restarts nothing else, but a
-//!   see-saw of dt costs them every window), grow by `min(η, 2)` above, shrink by
-//!   `max(η, 0.5)` below 1;
+//!   see-saw of dt costs them every window), grow by `min(η, 2)` above (2 < 1 + √2, BDF2's
+//!   zero-stability bound on the step ratio), shrink by `max(η, 0.5)` below 1;
 //! - dt always within `[min_step, max_step]`; at `min_step` a window above tolerance is
-//!   accepted (there is nothing smaller to try) and the report shows its error.
+//!   accepted (there is nothing smaller to try) and the report shows its error;
+//! - a window shortened to end at an output time (the runner reaches an output time in two
+//!   equal windows rather than a full one and a sliver) is judged at the planned dt
+//!   ([`TimeErrorControl::next_after_short`]).
 //!
-//! A PI controller (Gustafsson) smooths dt sequences in stiff ODE codes; here the estimate is
-//! perturbed by the coupling tolerance and by remeshes, and the hold band proved the simpler
-//! guard against dt chatter.
+//! The first windows (no estimate yet) run at the caller's dt (`time.step`): choose it small;
+//! the controller grows it by at most 2× per window.
 
 use serde::{Deserialize, Serialize};
 
@@ -41,7 +67,8 @@ use crate::error::CouplingError;
 /// Error control of the window size.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeErrorControl {
-    /// Relative local error of the interface motion per window (dimensionless, in (0, 1)).
+    /// Largest relative error of the interface velocity per window (dimensionless, in
+    /// (0, 1); see the module docs).
     pub tolerance: f64,
     /// Order of the participants' time integrators (1 or 2).
     pub order: usize,
