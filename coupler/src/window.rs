@@ -42,6 +42,9 @@ pub struct CouplerCheckpoint {
     /// Largest value norm seen per block (reference of `RelativeTo::RunningMax`).
     #[serde(default)]
     pub running_max: Vec<f64>,
+    /// How many of the newest history levels lie on one smooth stretch of the path (see
+    /// [`Coupler::error_estimate`]).
+    pub smooth_levels: usize,
     /// Name of the acceleration that wrote `acceleration_state`.
     pub acceleration: String,
     /// The acceleration's serialised state (quasi-Newton history included).
@@ -77,6 +80,12 @@ pub struct Coupler {
     pub(crate) window: u64,
     /// Accepted states (dt, state), newest last; at most 4 kept (the initial state has dt 0).
     history: VecDeque<(f64, InterfaceState)>,
+    /// How many of the newest `history` levels the time-error estimate may use: those since
+    /// the last kink of the path (the impulsive start: none of the initial state; a remesh:
+    /// the level at the start of the remeshed window and later ones).
+    smooth_levels: usize,
+    /// (time, dt, error) of the last attempt rejected by the time-error control.
+    last_rejection: Option<(f64, f64, f64)>,
     running_max: Vec<f64>,
     last_report: Option<WindowReport>,
     /// Robin–Neumann interface damping (N s/m per flat entry), `None` for Dirichlet–Neumann.
@@ -199,6 +208,8 @@ impl Coupler {
             time: 0.0,
             window: 0,
             history,
+            smooth_levels: 0,
+            last_rejection: None,
             running_max: vec![0.0; 2],
             last_report: None,
         })
@@ -221,6 +232,7 @@ impl Coupler {
         }
         self.history.clear();
         self.history.push_back((0.0, state));
+        self.smooth_levels = 0;
         Ok(())
     }
 
@@ -261,6 +273,7 @@ impl Coupler {
             time: self.time,
             history: self.history.iter().cloned().collect(),
             running_max: self.running_max.clone(),
+            smooth_levels: self.smooth_levels,
             acceleration: self.acceleration.name().to_string(),
             acceleration_state: self.acceleration.checkpoint(),
         }
@@ -289,6 +302,7 @@ impl Coupler {
         self.window = c.window;
         self.time = c.time;
         self.history = c.history.iter().cloned().collect();
+        self.smooth_levels = c.smooth_levels;
         if c.running_max.len() == self.running_max.len() {
             self.running_max.clone_from(&c.running_max);
         }
@@ -670,6 +684,21 @@ impl Coupler {
             };
             rel.push((reference > 0.0).then(|| norms[b] / reference));
             all_met &= crit.is_met(norms[b], reference);
+            if let (Some(control), BlockKind::Displacement) = (&self.config.time_error, block.kind)
+            {
+                // The time-error estimate differences the converged displacements: their
+                // coupling error must sit well below its tolerance (crate::timestep).
+                let range = self.layout.range(b);
+                let motion = norm(
+                    &x_tilde[range]
+                        .iter()
+                        .zip(&run.accepted.displacement)
+                        .map(|(a, b)| a - b)
+                        .collect::<Vec<_>>(),
+                );
+                all_met &=
+                    norms[b] <= crit.absolute || norms[b] <= control.coupling_limit() * motion;
+            }
         }
         debug!(window = self.window, iteration = it, residuals = ?norms, relative = ?rel, "coupling iteration");
         let first = &run.report.residual_norms;
@@ -744,16 +773,32 @@ impl Coupler {
     /// window when it exceeds the tolerance; otherwise both participants accept.
     fn accept(&mut self, mut run: WindowRun, e: Evaluation) -> Result<WindowReport, CouplingError> {
         run.report.converged = true;
+        let mut kink = false;
         if let Some(control) = self.config.time_error {
-            let error = self.error_estimate(
-                run.dt,
-                &e.motion.displacement,
-                control.order,
-                control.absolute_floor,
-            );
+            // A window that remeshed has no estimate: its path kinks at the window start.
+            let error = if run.report.remeshed {
+                None
+            } else {
+                self.error_estimate(
+                    run.dt,
+                    &e.motion.displacement,
+                    control.order,
+                    control.absolute_floor,
+                )
+            };
             run.report.error_estimate = error;
-            match control.decide(run.dt, error) {
+            let previous = self
+                .last_rejection
+                .filter(|(t, _, _)| *t == self.time)
+                .map(|(_, h, err)| (h, err));
+            let (decision, is_kink) = control.decide_retry(run.dt, error, previous);
+            kink = is_kink;
+            if kink {
+                info!(window = self.window, dt = run.dt, error = ?error, ?previous, "time-error estimate did not fall with the step: a kink of the path, window accepted and the estimate restarts");
+            }
+            match decision {
                 StepDecision::Reject { retry_dt } => {
+                    self.last_rejection = error.map(|err| (self.time, run.dt, err));
                     run.report.suggested_dt = Some(retry_dt);
                     let err = CouplingError::StepRejected {
                         window: self.window,
@@ -778,6 +823,12 @@ impl Coupler {
             return Err(self.reject(run, err));
         }
         self.acceleration.converged_window();
+        self.last_rejection = None;
+        self.smooth_levels = if run.report.remeshed || kink {
+            2
+        } else {
+            (self.smooth_levels + 1).min(8)
+        };
         let dt = run.dt;
         self.history.push_back((
             dt,
@@ -807,13 +858,16 @@ impl Coupler {
     }
 
     /// Relative local time error of the window ending with displacement `d` (m), from the
-    /// accepted windows (not the initial state, see [`crate::timestep`]).
+    /// accepted levels since the last kink of the path: not the initial state (impulsive
+    /// start), nor levels before a remeshed window's start — the remesh's transfer of the
+    /// flow perturbs the forces by the mesh error, a kink no smaller step removes (see
+    /// [`crate::timestep`]).
     fn error_estimate(&self, dt: f64, d: &[f64], order: usize, floor: f64) -> Option<f64> {
         // Times of the accepted levels, newest last, ending at self.time.
         let mut times = Vec::new();
         let mut levels: Vec<&[f64]> = Vec::new();
         let mut t = self.time;
-        for (h, s) in self.history.iter().rev() {
+        for (h, s) in self.history.iter().rev().take(self.smooth_levels) {
             if *h <= 0.0 {
                 break;
             }
