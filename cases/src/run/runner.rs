@@ -371,7 +371,7 @@ pub fn run(
 
     let mut windows_this_run = 0usize;
     let failures_at_start = state.failures;
-    let control = crate::fsi::time_error_control(scene);
+    let control = crate::system::config::time_error_control(scene);
     while state.t < end - tol_t {
         if crate::run::interrupt::requested() {
             bar.abandon();
