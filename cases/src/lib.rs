@@ -1,11 +1,13 @@
 //! `cases`: scenes, the wiring of the ekfsi solvers to the coupler, the runner, outputs, and
-//! the `ekfsi` command-line program. One directory a role; a module imports only from the
-//! roles above it in this table (no import cycles: `tests/module_graph.rs` checks):
+//! the `ekfsi` command-line program. One directory a role. No import cycle runs between the
+//! files (`tests/module_graph.rs` checks); between the directories two back-edges remain:
+//! `scene` validation calls `system::gmsh::check_scene_file`, and `system` uses
+//! `run::checkpoint::scene_hash`.
 //!
 //! | module | role |
 //! |---|---|
 //! | [`error`] | what a command returns when it does not succeed ([`error::CommandError`]) and the exit code of each outcome |
-//! | [`scene`] | scene files (TOML, SI units): schema, defaults, nearest-key diagnostics, per-section validation, derived quantities, the effect vocabulary and report, coupling advice, the shipped scenes |
+//! | [`scene`] | scene files (TOML, SI units): schema, defaults, nearest-key diagnostics, validation, derived quantities, the effect vocabulary and report, coupling advice, the shipped scenes |
 //! | [`adapters`] | the participant adapters, one per participant (fluid, solid — hyperelastic or rigid) |
 //! | [`outputs`] | what runs write and draw: files and CSV tables, pictures, VTU frames, shape metrics |
 //! | [`system`] | the build of a coupled system: scene → solver inputs, meshes (generated or Gmsh), the coupler |
