@@ -47,24 +47,6 @@ fn count(log: &Path, needle: &str) -> usize {
         .unwrap_or(0)
 }
 
-/// `coupling.csv` without its wall-clock columns (`*_s`).
-fn coupling_without_times(p: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    // Header cells are `name [unit]`: drop the stage wall times (`*_s`) by name.
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&k| !cases::outputs::files::column_name(header[k]).ends_with("_s"))
-        .collect();
-    assert!(keep.len() >= 8, "{header:?}");
-    lines
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&k| c[k]).collect::<Vec<_>>().join(",")
-        })
-        .collect()
-}
-
 /// The `process_seconds=…` of the resumed processes' first-window lines in `ekfsi.log`.
 fn resume_start_seconds(log: &Path) -> Vec<f64> {
     std::fs::read_to_string(log)

@@ -17,7 +17,6 @@
 mod common;
 
 use common::*;
-use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
@@ -115,39 +114,6 @@ fn run(dir: &Path, args: &[&str], stop_after_checkpoints: Option<usize>) -> Outp
         c.env("EKFSI_STOP_AFTER_CHECKPOINTS", n.to_string());
     }
     c.output().unwrap()
-}
-
-/// `coupling.csv` without its wall-clock columns (`*_s`).
-fn coupling_without_times(p: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&k| !cases::outputs::files::column_name(header[k]).ends_with("_s"))
-        .collect();
-    lines
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&k| c[k]).collect::<Vec<_>>().join(",")
-        })
-        .collect()
-}
-
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().display().to_string();
-                m.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
 }
 
 fn error_lines(err: &str) -> Vec<&str> {

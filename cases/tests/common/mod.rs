@@ -1,7 +1,9 @@
-//! Helpers shared by the `ekfsi` binary tests (`cli.rs`, `slurm.rs`): a scratch folder, running
-//! the binary, and a small quick scene made from `ekfsi scene --template`.
+//! Helpers shared by the `ekfsi` binary tests (`cli.rs`, `slurm.rs`, `serve.rs`, `resume.rs`,
+//! `checkpoint.rs`, ...): a scratch folder, running the binary, a small quick scene made from
+//! `ekfsi scene --template`, and comparisons of run folders.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -73,4 +75,40 @@ pub fn quick_scene(model_rigid: bool, windows: usize, checkpoint_every: usize) -
         t = set_line(&t, "shear_modulus", "");
     }
     t
+}
+
+/// `coupling.csv` without its wall-clock columns (`*_s`).
+pub fn coupling_without_times(p: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    // Header cells are `name [unit]`: drop the stage wall times (`*_s`) by name.
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&k| !cases::outputs::files::column_name(header[k]).ends_with("_s"))
+        .collect();
+    assert!(keep.len() >= 8, "{header:?}");
+    lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&k| c[k]).collect::<Vec<_>>().join(",")
+        })
+        .collect()
+}
+
+/// Every file below `dir` by its path relative to `dir`, with its bytes.
+pub fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().display().to_string();
+                m.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    m
 }
