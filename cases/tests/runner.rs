@@ -71,6 +71,9 @@ impl CoupledStepper for Translating {
     fn mean_velocity(&self) -> [f64; 2] {
         self.velocity
     }
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        Some(vec![self.velocity; self.reference.len()])
+    }
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         Ok(self.t.to_le_bytes().to_vec())
     }
@@ -133,6 +136,23 @@ fn rows_at_output_times_with_exact_translation() {
         .iter()
         .all(|a| (a - 90.0).abs() < 1e-9));
     assert!(t.column("bend").unwrap().iter().all(|b| b.abs() < 1e-12));
+    // interface.csv: every boundary node at every output time, in one order, at x0 + U t
+    // with the stepper's velocity.
+    let i = cases::outputs::files::read_csv(&out.join("interface.csv")).unwrap();
+    let (it, node, x, vx) = (
+        i.column("t").unwrap(),
+        i.column("node").unwrap(),
+        i.column("x").unwrap(),
+        i.column("vx").unwrap(),
+    );
+    assert_eq!(it.len(), 5 * st.reference.len());
+    for k in 0..it.len() {
+        let n = k % st.reference.len();
+        assert_eq!(node[k], n as f64);
+        assert!((it[k] - times[k / st.reference.len()]).abs() < 1e-15);
+        assert!((x[k] - (st.reference[n][0] + 3e-4 * it[k])).abs() < 1e-17);
+        assert_eq!(vx[k], 3e-4);
+    }
     assert!(sum.windows >= 10 && sum.retried_windows == 0);
     assert!(
         !out.join("checkpoint.bin").exists(),
@@ -224,6 +244,10 @@ fn stopped_after_checkpoint_and_resumed_equals_uninterrupted() {
     assert_eq!(
         std::fs::read_to_string(full.join("outlines.csv")).unwrap(),
         std::fs::read_to_string(part.join("outlines.csv")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(full.join("interface.csv")).unwrap(),
+        std::fs::read_to_string(part.join("interface.csv")).unwrap()
     );
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);

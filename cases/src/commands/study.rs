@@ -185,6 +185,9 @@ impl CoupledStepper for WatchedStepper {
     fn mean_velocity(&self) -> [f64; 2] {
         self.inner.mean_velocity()
     }
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        self.inner.boundary_velocity()
+    }
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         self.inner.save_checkpoint()
     }

@@ -64,8 +64,11 @@ pub const COLUMN_UNITS: &[(&str, &str, bool)] = &[
     ("solid_s", "s", false),
     ("acceleration_s", "s", false),
     ("total_s", "s", false),
-    // outlines.csv
+    // outlines.csv, interface.csv
     ("outline", "-", false),
+    ("node", "-", false),
+    ("vx", "m/s", false),
+    ("vy", "m/s", false),
     ("x", "m", false),
     ("y", "m", false),
     // figure.csv, sweep and study summaries

@@ -11,6 +11,7 @@
 //!     coupling.csv row             (iterations, residual, QN columns, retries, rejections,
 //!                                   time error, fallbacks, stage times)
 //!     at output times: series.csv row (t, xc, yc, up, vp, theta_deg, bend, stretch_D, iters, residual),
+//!                      interface.csv rows (t, node, x, y, vx, vy of every interface node),
 //!                      outlines at output.outline_times, stepper frames (VTU) and flow pictures
 //!     every time.checkpoint_every windows: checkpoint.bin (runner state + stepper state), atomically
 //! ```
@@ -79,6 +80,12 @@ pub trait CoupledStepper {
     fn particle_boundary(&self) -> Vec<[f64; 2]>;
     /// Seed eq. 13 mean particle velocity (area average of ∂w/∂t), m/s.
     fn mean_velocity(&self) -> [f64; 2];
+    /// Velocity (m/s) of the nodes of [`CoupledStepper::particle_boundary`], same order, as
+    /// the solid's integrator gives it (the interface velocity the fluid sees); default: none
+    /// (written as zeros in `interface.csv`).
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        None
+    }
     /// The whole state (solvers, coupler history) for a checkpoint.
     fn save_checkpoint(&self) -> Result<Vec<u8>, String>;
     /// Restores a state written by `save_checkpoint`.
@@ -151,6 +158,8 @@ pub struct RunnerState {
     pub checkpoints_written: usize,
     pub prev_theta: Option<f64>,
     pub series: CsvTable,
+    /// `interface.csv` rows ([`INTERFACE_HEADER`]).
+    pub interface: CsvTable,
     pub coupling: CsvTable,
     pub outlines: Vec<LabelledOutline>,
     pub outline_times_done: Vec<bool>,
@@ -239,6 +248,12 @@ pub const SERIES_HEADER: [&str; 10] = [
     "residual",
 ];
 
+/// `interface.csv` columns: one row per interface node per output time: the node's index in
+/// the interface order ([`CoupledStepper::particle_boundary`]), its position (m) and velocity
+/// (m/s). Two runs of one scene have the same interface nodes, so their rows compare node by
+/// node: this is the interface motion `time.tolerance` controls (`coupler/src/timestep.rs`).
+pub const INTERFACE_HEADER: [&str; 6] = ["t", "node", "x", "y", "vx", "vy"];
+
 /// `coupling.csv` columns: one row per accepted window. `residual` is the final relative
 /// displacement residual, or the absolute one (m) where `residual_absolute` is 1 (zero
 /// reference, e.g. a body at rest); `retries` / `rejections` count the failed / error-rejected
@@ -290,6 +305,10 @@ pub fn csv_headers() -> Vec<(&'static str, Vec<String>)> {
             SERIES_HEADER.iter().map(|s| s.to_string()).collect(),
         ),
         ("coupling.csv", coupling_header()),
+        (
+            "interface.csv",
+            INTERFACE_HEADER.iter().map(|s| s.to_string()).collect(),
+        ),
     ]
 }
 
@@ -343,6 +362,7 @@ pub fn run(
             checkpoints_written: 0,
             prev_theta: Some(scene.particle.angle_deg),
             series: CsvTable::new(&SERIES_HEADER),
+            interface: CsvTable::new(&INTERFACE_HEADER),
             coupling: coupling_table(),
             outlines: Vec::new(),
             outline_times_done: vec![false; scene.output.outline_times.len()],
@@ -652,6 +672,19 @@ fn write_output_row(
             state.t
         ))
     })?;
+    let vb = stepper.boundary_velocity();
+    for (k, x) in b.iter().enumerate() {
+        let v = vb.as_ref().and_then(|v| v.get(k)).copied().unwrap_or([0.0; 2]);
+        state
+            .interface
+            .push(vec![state.t, k as f64, x[0], x[1], v[0], v[1]])
+            .map_err(|e| {
+                RunError::Failed(format!(
+                    "interface.csv at t = {:.6e} s: {e}; stopping rather than writing it",
+                    state.t
+                ))
+            })?;
+    }
     let tol = 1e-9 * scene.time.step.max(1e-30);
     for (k, &to) in scene.output.outline_times.iter().enumerate() {
         if !state.outline_times_done[k] && state.t + tol >= to {
@@ -692,6 +725,10 @@ fn finish_outputs(scene: &Scene, state: &RunnerState, dir: &Path) -> Result<(), 
     state
         .coupling
         .write(&dir.join("coupling.csv"))
+        .map_err(RunError::Failed)?;
+    state
+        .interface
+        .write(&dir.join("interface.csv"))
         .map_err(RunError::Failed)?;
     write_pvd_index(state, dir)?;
     if scene.output.pictures {

@@ -183,6 +183,13 @@ impl CoupledStepper for FsiStepper {
         lock(&self.built.solid).model.mean_velocity()
     }
 
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        self.sync_or_warn();
+        let s = lock(&self.built.solid);
+        let v = s.model.velocity();
+        Some(s.model.interface_nodes().iter().map(|&n| v[n]).collect())
+    }
+
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         if let Some(r) = &self.remote {
             return Ok(r.boundary.clone());
