@@ -356,6 +356,94 @@ mod tests {
         assert!(local_error(&times[1..], &refs[1..], 1).is_none());
     }
 
+    /// One variable-step BDF2 step of `y' = λ (y − φ(t)) + g(t)` from `(yₙ, yₙ₋₁)`.
+    #[allow(clippy::too_many_arguments)]
+    fn bdf2_step(h: f64, hp: f64, yn: f64, ynm1: f64, t1: f64, lam: f64, phi: f64, g: f64) -> f64 {
+        let _ = t1;
+        let w = h / hp;
+        let a0 = (1.0 + 2.0 * w) / ((1.0 + w) * h);
+        let a1 = -(1.0 + w) / h;
+        let a2 = w * w / ((1.0 + w) * h);
+        (g - lam * phi - a1 * yn - a2 * ynm1) / (a0 - lam)
+    }
+
+    /// The estimate from the computed levels (as the coupler has them) against the window's
+    /// true local error (one step from the exact history):
+    /// - a neutral mode (`y' = g(t)`, a free particle's position): equal within 5 % once the
+    ///   four levels are equally spaced, within 30 % in the four windows from a step change
+    ///   of 0.5 … 2 — the estimate's constant `F` is right, with no extra factor;
+    /// - a mode relaxing with time `τ` (`y' = −(y − φ(t))/τ`, on its slow path): the estimate
+    ///   overstates the local error by `(a₀ + 1/τ)/a₀ = 1 + 2h/(3τ)` (constant h), within 15 %:
+    ///   BDF2's error of that mode is the truncation term over `a₀ − λ`, and the estimate,
+    ///   which sees only the path, divides by `a₀` (module docs, "What the estimate sees").
+    #[test]
+    fn estimate_is_the_local_error_of_a_neutral_mode_and_bounds_a_relaxing_one() {
+        let estimate = |t: &[f64], y: &[f64]| {
+            let levels: Vec<Vec<f64>> = y.iter().map(|v| vec![*v]).collect();
+            let refs: Vec<&[f64]> = levels.iter().map(|v| v.as_slice()).collect();
+            local_error(t, &refs, 2).unwrap()[0]
+        };
+        // Neutral: y' = 1 + 4 e^{-t/0.1} + sin 7t.
+        let g = |t: f64| 1.0 + 4.0 * (-t / 0.1).exp() + (7.0 * t).sin();
+        let y = |t: f64| t + 0.4 * (1.0 - (-t / 0.1).exp()) + (1.0 - (7.0 * t).cos()) / 7.0;
+        for jump in [1.5, 2.0, 0.5, 0.7] {
+            let (mut ts, mut ys, mut h) = (vec![0.0, 2e-3], vec![0.0, y(2e-3)], 2e-3);
+            for k in 0..30 {
+                if k == 15 {
+                    h *= jump;
+                }
+                let n = ts.len() - 1;
+                let (tn, hp) = (ts[n], ts[n] - ts[n - 1]);
+                let t1 = tn + h;
+                let y1 = bdf2_step(h, hp, ys[n], ys[n - 1], t1, 0.0, 0.0, g(t1));
+                let actual = bdf2_step(h, hp, y(tn), y(tn - hp), t1, 0.0, 0.0, g(t1)) - y(t1);
+                ts.push(t1);
+                ys.push(y1);
+                if ts.len() < 5 {
+                    continue;
+                }
+                let m = ts.len();
+                let r = estimate(&ts[m - 4..], &ys[m - 4..]) / actual;
+                let spans_change = (15..19).contains(&k);
+                let bound = if spans_change { 0.3 } else { 0.05 };
+                assert!(
+                    (r - 1.0).abs() < bound,
+                    "neutral, jump {jump}, window {k}: estimate / local error {r:.3}"
+                );
+            }
+        }
+        // Relaxing: y' = −(y − φ)/τ, φ = 1 − e^{−t}, from its slow path (t ≥ 5τ + 0.5).
+        for tau_over_h in [0.3, 1.0, 3.0] {
+            let h = 0.1;
+            let tau = tau_over_h * h;
+            let phi = |t: f64| 1.0 - (-t).exp();
+            let c = 1.0 / (1.0 - tau);
+            let y = |t: f64| 1.0 - c * (-t).exp() + (c - 1.0) * (-t / tau).exp();
+            let t0 = 5.0 * tau + 0.5;
+            let (mut ts, mut ys) = (vec![t0 - h, t0], vec![y(t0 - h), y(t0)]);
+            let expected = 1.0 + 2.0 * h / (3.0 * tau);
+            for k in 0..12 {
+                let n = ts.len() - 1;
+                let tn = ts[n];
+                let t1 = tn + h;
+                let lam = -1.0 / tau;
+                let y1 = bdf2_step(h, h, ys[n], ys[n - 1], t1, lam, phi(t1), 0.0);
+                let actual = bdf2_step(h, h, y(tn), y(tn - h), t1, lam, phi(t1), 0.0) - y(t1);
+                ts.push(t1);
+                ys.push(y1);
+                if k < 4 {
+                    continue;
+                }
+                let m = ts.len();
+                let r = estimate(&ts[m - 4..], &ys[m - 4..]) / actual;
+                assert!(
+                    (r / expected - 1.0).abs() < 0.15,
+                    "relaxing, τ/h = {tau_over_h}: estimate / local error {r:.3}, 1 + 2h/3τ = {expected:.3}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn controller_rejects_holds_grows_and_clamps() {
         let c = TimeErrorControl::new(1e-3, 2, 1e-6, 1e-3);
