@@ -578,6 +578,13 @@ fn command(command: Command) -> Result<(), CommandError> {
 
 /// Prints a finished run's outcome (`done: …`).
 pub fn report_run(s: crate::run::runner::RunSummary) {
+    let det = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.3}")
+        } else {
+            "n/a".to_string()
+        }
+    };
     // The process's own wall time; a resumed run says where it resumed and what the
     // earlier processes spent before that point.
     let resumed = match s.resumed {
@@ -587,7 +594,7 @@ pub fn report_run(s: crate::run::runner::RunSummary) {
         None => String::new(),
     };
     println!(
-        "done: {} windows to t = {:.4e} s in {:.1} s wall{resumed}, mean {:.2} coupling iterations, {} retried, {} rejected by time.tolerance, {} mesh fallbacks; outputs in {}",
+        "done: {} windows to t = {:.4e} s in {:.1} s wall{resumed}, mean {:.2} coupling iterations, {} retried, {} rejected by time.tolerance, {} mesh fallbacks, {} remeshes, min det J solid {} / fluid {}; outputs in {}",
         s.windows,
         s.t_end,
         s.wall_seconds,
@@ -595,6 +602,9 @@ pub fn report_run(s: crate::run::runner::RunSummary) {
         s.retried_windows,
         s.rejected_windows,
         s.mesh_fallbacks,
+        s.remeshes,
+        det(s.min_det_j[0]),
+        det(s.min_det_j[1]),
         s.out.display()
     );
 }

@@ -51,6 +51,13 @@ pub struct RunSummaryFile {
     pub retried_windows: Option<usize>,
     /// Mean coupling iterations per converged window.
     pub mean_iterations: Option<f64>,
+    /// Windows that remeshed the fluid (coupling.csv `remeshed`).
+    pub remeshes: Option<usize>,
+    /// Smallest relative det J of the deformed solid mesh over the converged windows, [-]
+    /// (coupling.csv `min_det_j_solid`; absent when no window recorded it).
+    pub min_det_j_solid: Option<f64>,
+    /// Smallest relative det J of the fluid mesh over the converged windows, [-].
+    pub min_det_j_fluid: Option<f64>,
     /// Wall time of this process, s (mesh build included; for a resumed run, only the part
     /// after the resume: `ekfsi run` prints the time before the resume point separately).
     pub wall_seconds: f64,
@@ -130,6 +137,24 @@ pub fn write_run_summary(
             .filter(|c| !c.is_empty())
             .map(|c| c.iter().sum::<f64>() / c.len() as f64)
     };
+    let table = coupling();
+    let count = |name: &str| {
+        table
+            .as_ref()
+            .and_then(|t| t.column(name))
+            .map(|c| c.iter().filter(|&&x| x > 0.5).count())
+    };
+    let smallest = |name: &str| {
+        table
+            .as_ref()
+            .and_then(|t| t.column(name))
+            .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
+    };
+    let (remeshes, min_det_j_solid, min_det_j_fluid) = (
+        count("remeshed"),
+        smallest("min_det_j_solid"),
+        smallest("min_det_j_fluid"),
+    );
     let summary = match result {
         Ok(s) => RunSummaryFile {
             status: RunStatus::Finished,
@@ -139,6 +164,9 @@ pub fn write_run_summary(
             windows: Some(s.windows),
             retried_windows: Some(s.retried_windows),
             mean_iterations: Some(s.mean_iterations),
+            remeshes,
+            min_det_j_solid,
+            min_det_j_fluid,
             wall_seconds: s.wall_seconds,
             reason: String::new(),
         },
@@ -157,6 +185,9 @@ pub fn write_run_summary(
                 windows: Some(c.as_ref().map(|t| t.rows.len()).unwrap_or(0)),
                 retried_windows: None,
                 mean_iterations: c.as_ref().and_then(mean),
+                remeshes,
+                min_det_j_solid,
+                min_det_j_fluid,
                 wall_seconds: elapsed,
                 reason: one_line(m),
             }
@@ -175,6 +206,9 @@ pub fn write_run_summary(
                 .map(|t| t.rows.len()),
             retried_windows: None,
             mean_iterations: coupling().as_ref().and_then(mean),
+            remeshes,
+            min_det_j_solid,
+            min_det_j_fluid,
             wall_seconds: elapsed,
             reason: one_line(m),
         },
@@ -190,6 +224,9 @@ pub fn write_run_summary(
             windows: None,
             retried_windows: None,
             mean_iterations: None,
+            remeshes: None,
+            min_det_j_solid: None,
+            min_det_j_fluid: None,
             wall_seconds: elapsed,
             reason:
                 "stopped after a checkpoint (EKFSI_STOP_AFTER_CHECKPOINTS); continue with --resume"
@@ -465,6 +502,9 @@ mod tests {
             windows: Some(3),
             retried_windows: None,
             mean_iterations: Some(2.5),
+            remeshes: Some(1),
+            min_det_j_solid: Some(0.93),
+            min_det_j_fluid: None,
             wall_seconds: 1.25,
             reason: reason.into(),
         }

@@ -139,17 +139,14 @@ impl WatchedStepper {
             if rel.is_finite() {
                 r.max_relative_area_change = r.max_relative_area_change.max(rel);
             }
-            let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &d);
-            let q = fem_kernel::quality::mesh_quality_at(&s.mesh, &coords);
-            r.min_solid_relative_det_j = r.min_solid_relative_det_j.min(q.min_relative_det_j);
         }
-        let f = match self.inner.built.fluid.lock() {
-            Ok(f) => f,
-            Err(p) => p.into_inner(),
+        let [solid, fluid] = self.inner.min_relative_det_j();
+        r.min_solid_relative_det_j = r.min_solid_relative_det_j.min(solid);
+        r.min_fluid_relative_det_j = r.min_fluid_relative_det_j.min(fluid);
+        r.remeshes = match self.inner.built.fluid.lock() {
+            Ok(f) => f.remeshes,
+            Err(p) => p.into_inner().remeshes,
         };
-        let q = fem_kernel::quality::mesh_quality(f.solver.mesh());
-        r.min_fluid_relative_det_j = r.min_fluid_relative_det_j.min(q.min_relative_det_j);
-        r.remeshes = f.remeshes;
     }
 }
 

@@ -57,6 +57,8 @@ pub const COLUMN_UNITS: &[(&str, &str, bool)] = &[
     ("retries", "-", false),
     ("rejections", "-", false),
     ("time_error", "-", true),
+    ("min_det_j_solid", "-", true),
+    ("min_det_j_fluid", "-", true),
     // coupling.csv: wall seconds per coupler stage (`coupler::Stage::TIMED`)
     ("mesh_s", "s", false),
     ("prepare_s", "s", false),

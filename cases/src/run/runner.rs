@@ -83,6 +83,12 @@ pub trait CoupledStepper {
     fn save_checkpoint(&self) -> Result<Vec<u8>, String>;
     /// Restores a state written by `save_checkpoint`.
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String>;
+    /// Smallest relative det J ([-], ≤ 0: an inverted element) of the deformed solid mesh and
+    /// of the fluid mesh now, as `[solid, fluid]`; NaN for a mesh this process cannot see
+    /// (a participant in another process) or a stepper without meshes (the default).
+    fn min_relative_det_j(&self) -> [f64; 2] {
+        [f64::NAN; 2]
+    }
     /// Writes output frame `index` (VTU files) into `dir`; default: none.
     fn write_frame(&self, _dir: &Path, _index: usize) -> Result<FrameFiles, String> {
         Ok(FrameFiles { files: Vec::new() })
@@ -188,6 +194,11 @@ pub struct RunSummary {
     pub rejected_windows: usize,
     /// Mesh moves that fell back (a failed remesh carried on with the moved mesh).
     pub mesh_fallbacks: usize,
+    /// Windows that remeshed the fluid.
+    pub remeshes: usize,
+    /// Smallest relative det J ([-]) of the deformed solid mesh and of the fluid mesh over the
+    /// windows of this run, `[solid, fluid]` (NaN when no window recorded it).
+    pub min_det_j: [f64; 2],
     pub out: PathBuf,
 }
 
@@ -243,8 +254,11 @@ pub const SERIES_HEADER: [&str; 10] = [
 /// displacement residual, or the absolute one (m) where `residual_absolute` is 1 (zero
 /// reference, e.g. a body at rest); `retries` / `rejections` count the failed / error-rejected
 /// attempts of this window before it was accepted; `time_error` is the relative local error
-/// estimate (empty before the window has enough history, or without `time.tolerance`); the
-/// `<stage>_s` columns are wall seconds per coupler stage.
+/// estimate (empty before the window has enough history, or without `time.tolerance`);
+/// `min_det_j_solid` / `min_det_j_fluid` are the smallest relative det J of the deformed solid
+/// mesh and of the fluid mesh at the window's end (empty when a participant runs in another
+/// process);
+/// the `<stage>_s` columns are wall seconds per coupler stage.
 fn coupling_header() -> Vec<String> {
     let mut h: Vec<String> = [
         "window",
@@ -263,6 +277,8 @@ fn coupling_header() -> Vec<String> {
         "retries",
         "rejections",
         "time_error",
+        "min_det_j_solid",
+        "min_det_j_fluid",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -487,6 +503,7 @@ pub fn run(
             state.pending_rejections as f64,
             report.error_estimate.unwrap_or(f64::NAN),
         ];
+        row.extend(stepper.min_relative_det_j());
         row.extend(report.seconds.iter().map(|(_, s)| s));
         row.push(seconds);
         state.pending_retries = 0;
@@ -555,6 +572,17 @@ pub fn run(
     } else {
         iters_all.iter().sum::<f64>() / iters_all.len() as f64
     };
+    let smallest = |name: &str| {
+        state
+            .coupling
+            .column(name)
+            .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
+            .unwrap_or(f64::NAN)
+    };
+    let remeshes = state
+        .coupling
+        .column("remeshed")
+        .map_or(0, |c| c.iter().filter(|&&x| x > 0.5).count());
     Ok(RunSummary {
         windows: state.window,
         t_end: state.t,
@@ -564,6 +592,8 @@ pub fn run(
         retried_windows: state.failures,
         rejected_windows: state.rejections,
         mesh_fallbacks: state.mesh_fallbacks,
+        remeshes,
+        min_det_j: [smallest("min_det_j_solid"), smallest("min_det_j_fluid")],
         out: dir,
     })
 }

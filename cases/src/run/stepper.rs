@@ -183,6 +183,20 @@ impl CoupledStepper for FsiStepper {
         lock(&self.built.solid).model.mean_velocity()
     }
 
+    fn min_relative_det_j(&self) -> [f64; 2] {
+        if self.remote.is_some() {
+            return [f64::NAN; 2];
+        }
+        let solid = {
+            let s = lock(&self.built.solid);
+            let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &s.model.displacement());
+            fem_kernel::quality::mesh_quality_at(&s.mesh, &coords).min_relative_det_j
+        };
+        let fluid = fem_kernel::quality::mesh_quality(lock(&self.built.fluid).solver.mesh())
+            .min_relative_det_j;
+        [solid, fluid]
+    }
+
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         if let Some(r) = &self.remote {
             return Ok(r.boundary.clone());
