@@ -84,8 +84,8 @@ pub trait CoupledStepper {
     /// Restores a state written by `save_checkpoint`.
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String>;
     /// Smallest relative det J ([-], ≤ 0: an inverted element) of the deformed solid mesh and
-    /// of the fluid mesh now, as `[solid, fluid]`; NaN for a mesh this process cannot see
-    /// (a participant in another process) or a stepper without meshes (the default).
+    /// of the fluid mesh now, as `[solid, fluid]`; NaN for a mesh this process does not hold
+    /// (the fluid served by another process) or a stepper without meshes (the default).
     fn min_relative_det_j(&self) -> [f64; 2] {
         [f64::NAN; 2]
     }
@@ -256,8 +256,8 @@ pub const SERIES_HEADER: [&str; 10] = [
 /// attempts of this window before it was accepted; `time_error` is the relative local error
 /// estimate (empty before the window has enough history, or without `time.tolerance`);
 /// `min_det_j_solid` / `min_det_j_fluid` are the smallest relative det J of the deformed solid
-/// mesh and of the fluid mesh at the window's end (empty when a participant runs in another
-/// process);
+/// mesh and of the fluid mesh at the window's end (`min_det_j_fluid` is empty when the fluid runs
+/// in another process);
 /// the `<stage>_s` columns are wall seconds per coupler stage.
 fn coupling_header() -> Vec<String> {
     let mut h: Vec<String> = [

@@ -184,16 +184,28 @@ impl CoupledStepper for FsiStepper {
     }
 
     fn min_relative_det_j(&self) -> [f64; 2] {
-        if self.remote.is_some() {
-            return [f64::NAN; 2];
+        let (fluid_remote, solid_remote) = self.built.remote;
+        if let (true, Some(r)) = (solid_remote, &self.remote) {
+            // The solid's state is small: bring its local copy up to date. A remote fluid's
+            // mesh is not imported every window (empty cell instead).
+            if r.stale[1].swap(false, std::sync::atomic::Ordering::SeqCst) {
+                if let Err(e) = lock(&self.built.solid).import_bytes(&r.solid) {
+                    tracing::error!("remote solid state for the mesh quality: {e}");
+                    return [f64::NAN; 2];
+                }
+            }
         }
         let solid = {
             let s = lock(&self.built.solid);
             let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &s.model.displacement());
             fem_kernel::quality::mesh_quality_at(&s.mesh, &coords).min_relative_det_j
         };
-        let fluid = fem_kernel::quality::mesh_quality(lock(&self.built.fluid).solver.mesh())
-            .min_relative_det_j;
+        let fluid = if fluid_remote {
+            f64::NAN
+        } else {
+            fem_kernel::quality::mesh_quality(lock(&self.built.fluid).solver.mesh())
+                .min_relative_det_j
+        };
         [solid, fluid]
     }
 
