@@ -179,6 +179,15 @@ fn bad_input_table_exit_2_nothing_written() {
             vec!["`coupling.relative_tolerance`", "time.tolerance / 10"],
         ),
         (
+            "lagged geometry under the time tolerance",
+            set_line(
+                &set_line(&t, "step", "step = 2e-4\ntolerance = 1e-2"),
+                "geometry",
+                "geometry = \"lagged\"",
+            ),
+            vec!["`coupling.geometry`", "first order"],
+        ),
+        (
             "unreadable mesh file",
             t.replace("# file = \"particle.msh\"", "file = \"no-such.msh\""),
             vec!["`mesh.file`", "cannot read"],

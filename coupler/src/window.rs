@@ -149,8 +149,28 @@ impl Coupler {
                 config.extrapolation_order
             )));
         }
+        let mut config = config;
         if let Some(c) = &config.time_error {
             c.validate()?;
+            match config.geometry {
+                crate::scheme::GeometryCoupling::Lagged => {
+                    return Err(CouplingError::Config(
+                        "`geometry` = lagged with time error control: the lagged mesh makes the \
+                         window first order, so the BDF2 error estimate does not hold; use \
+                         implicit (or corrected, run as implicit under error control)"
+                            .into(),
+                    ))
+                }
+                crate::scheme::GeometryCoupling::Corrected => {
+                    // Two passes leave the mesh off the converged interface by about
+                    // Δd (Δd/a)² per window, and the estimate reads that geometric error as a
+                    // floor (crate::timestep, "Floors"): under error control the mesh follows
+                    // the interface at every iteration.
+                    info!("time error control: corrected geometry runs as implicit (the mesh follows every iteration)");
+                    config.geometry = crate::scheme::GeometryCoupling::Implicit;
+                }
+                crate::scheme::GeometryCoupling::Implicit => {}
+            }
         }
         let nf = match fluid.call(Request::Describe)? {
             Reply::Description { interface_len, .. } => interface_len,

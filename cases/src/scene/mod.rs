@@ -542,6 +542,13 @@ impl Scene {
                         "= {tol} must lie in (0, 1) (relative local error per window, e.g. 1e-3)"
                     )
                 );
+            } else if self.coupling.geometry == schema::GeometryCoupling::Lagged {
+                bad!(
+                    "coupling.geometry",
+                    format!(
+                        "= \"lagged\" with time.tolerance = {tol}: the lagged mesh makes every window first order, so the BDF2 error estimate does not hold; use \"implicit\" or \"corrected\" (which runs as implicit under time.tolerance)"
+                    )
+                );
             } else if self.coupling.relative_tolerance > 0.1 * tol {
                 bad!(
                     "coupling.relative_tolerance",

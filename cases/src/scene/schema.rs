@@ -291,7 +291,8 @@ pub enum GeometryCoupling {
     Implicit,
     /// Two lagged passes: converge on the window-start mesh, place the mesh at that converged
     /// interface, converge again on it (two fluid factorisations per window); second order in
-    /// dt like `implicit`.
+    /// dt like `implicit`. Under `time.tolerance` it runs as `implicit`: the two passes leave
+    /// a geometric error the time-error estimate reads as a floor (`coupler/src/timestep.rs`).
     #[default]
     Corrected,
 }
