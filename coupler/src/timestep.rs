@@ -14,15 +14,57 @@
 //! (below) and RMS norms over the interface entries. `‖e‖/h` is the error of the window's
 //! mean velocity and `‖d(tₙ₊₁) − d(tₙ)‖/h` that velocity, so `err` is a local error per unit
 //! step, `∝ hᵖ`: where the step is error-limited, a tolerance 10× tighter costs about
-//! `10^{1/p}` (√10 for BDF2) × the windows. There, the instantaneous velocity- and shape-like
-//! outputs carry an error of the order of the tolerance; quantities accumulated over the run
-//! (a mean velocity, a travelled distance) collect it only over the error-limited part of the
-//! path and come out lower (measured on fig. 7b: README "What accuracy costs in time"; on a
-//! scalar ODE: the tests below). Floors no step removes: the coupling (converged to
-//! [`COUPLING_FRACTION`] × tolerance of the window's motion,
-//! [`TimeErrorControl::coupling_limit`]), remeshing (a remesh transfers the flow by
-//! interpolation), and the spatial error.
+//! `10^{1/p}` (√10 for BDF2) × the windows.
 //!
+//! ## What it promises against a reference run
+//! The tolerance is a local error, so what a reference run can check is the same quantity
+//! over a stretch of windows: the **error of the interface motion over an output interval,
+//! relative to that motion**,
+//!
+//! ```text
+//! E(tₖ) = ‖[d(tₖ) − d(tₖ₋₁)] − [d_ref(tₖ) − d_ref(tₖ₋₁)]‖ / ‖d_ref(tₖ) − d_ref(tₖ₋₁)‖
+//! ```
+//!
+//! (RMS over the interface nodes of `interface.csv`, a finer fixed-step run as `d_ref`). For a
+//! neutral mode (a free particle's position and orientation) the interval's error is the sum
+//! of its windows' local errors, so `E` is at most the motion-weighted mean of the windows'
+//! `err` — between 0.36 and 0.81 × tolerance where the step is error-limited (the hold band
+//! below) — and equals it when the errors add in one direction. Modes that relax (a shape
+//! settling, a velocity following a force) carry less: the estimate overstates their local
+//! error (next section) and they forget it. So `E ≤ tolerance`, and `E` sits that far below
+//! it as the interface motion is made of relaxing rather than neutral modes. The physical
+//! outputs follow from the interface state: an instantaneous one (the velocity `up`, the shape
+//! `bend`) carries about the state's error relative to the motion that built it; an
+//! accumulated one (a mean velocity from t = 0) only the error of its error-limited stretches.
+//! Measured on fig. 7b: README "What accuracy costs in time".
+//!
+//! ## What the estimate sees
+//! The estimate (below) is the truncation error of the computed path divided by BDF2's
+//! leading coefficient `a₀`. That is the local error of a mode that does not feed back on
+//! itself (`y' = g(t)`: exact to leading order, test
+//! `estimate_is_the_local_error_of_a_neutral_mode_and_bounds_a_relaxing_one`). A mode with
+//! eigenvalue `λ < 0` divides the same truncation term by `a₀ − λ`, so the estimate overstates
+//! its local error by `1 + 2h/(3τ)` (`τ = −1/λ`, constant h): 1.7× at `τ = h`, and without
+//! bound for the quasi-static parts of an FSI interface (the solid's deformation under Stokes
+//! flow settles in µs). Removing that would need `(a₀ I − J)⁻¹` of the coupled system
+//! (Shampine's filter, as RADAU5 applies it); a partitioned coupler has no `J` — its
+//! quasi-Newton Jacobian is that of the coupling map, which the Robin term makes ≈ −I whatever
+//! the physics — and CVODE's predictor–corrector estimate has the same property. So the
+//! estimate is an upper bound of the local error, tight on neutral modes; no constant is
+//! fitted to it.
+//!
+//! ## Floors
+//! What no step removes, each kept below the estimate's reach:
+//! - the coupling: converged every window to [`COUPLING_FRACTION`] × tolerance of the
+//!   window's motion ([`TimeErrorControl::coupling_limit`]);
+//! - the geometry: under error control the mesh follows the interface at every iteration
+//!   (`corrected` runs as `implicit`, `lagged` is refused: `window.rs`). The two corrected
+//!   passes leave the mesh off the converged interface by about `Δd (Δd/a)²` per window, and
+//!   the estimate read that as a floor: at tol 1e-3 on fig. 7b it sat at ~0.65 × tolerance at
+//!   any step (err/h² rose as h fell), with retries that smaller steps did not help;
+//! - remeshing (a remesh transfers the flow by interpolation: no estimate in that window);
+//! - the spatial error.
+
 //! ## Estimate
 //! The coupled window ends with the converged interface displacement `d(tₙ₊₁)`. For a time
 //! integrator of order `p` (1: BDF1, 2: BDF2; both L-stable) the local error of one step is,
