@@ -393,6 +393,12 @@ pub struct SparseSolver {
     regularized_pivots: Vec<usize>,
     pattern: Option<Arc<SparsityPattern>>,
     symbolic: Symbolic,
+    /// Cholesky/LDLᵀ: the matrix in elimination order (see [`Prepermuted`]); `None` for
+    /// LU and before the first analysis.
+    pre: Option<Prepermuted>,
+    /// Build [`Prepermuted`] with the symbolic analysis (always, except in the tests that
+    /// compare the two paths).
+    prepermute: bool,
     l_values: Vec<f64>,
     lu_numeric: NumericLu<usize, f64>,
     factor_buf: Option<(MemBuffer, usize)>,
@@ -435,6 +441,8 @@ impl SparseSolver {
             regularized_pivots: Vec::new(),
             pattern: None,
             symbolic: Symbolic::None,
+            pre: None,
+            prepermute: true,
             l_values: Vec::new(),
             lu_numeric: NumericLu::new(),
             factor_buf: None,
@@ -667,9 +675,27 @@ impl SparseSolver {
             Some(fwd) => Some(inverse_permutation(fwd, n)?),
             None => None,
         };
+        let threshold = match (self.storage, &self.kind) {
+            (FactorStorage::Auto, _) => SupernodalThreshold::AUTO,
+            (FactorStorage::Simplicial, _) => SupernodalThreshold::FORCE_SIMPLICIAL,
+            (FactorStorage::Supernodal, _) => SupernodalThreshold::FORCE_SUPERNODAL,
+            // SPD: supernodal is faster on every P2 matrix measured
+            // (potential, n = 9980: numeric 14.4 → 8.0 ms).
+            (_, SolverKind::Cholesky) => SupernodalThreshold::FORCE_SUPERNODAL,
+            // Sign-regularised LDLᵀ: keep faer's choice; forcing
+            // supernodal on the 6.4k-dof mixed solid tangent halved
+            // its numeric time but made the refined solve miss the
+            // accuracy check more often (55 LU fallbacks in 5 windows).
+            _ => SupernodalThreshold::AUTO,
+        };
+        let params = || CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: threshold,
+            ..Default::default()
+        };
+        self.pre = None;
         self.symbolic = match self.kind {
-            SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => Symbolic::Cholesky(
-                factorize_symbolic_cholesky(
+            SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => {
+                let ordered = factorize_symbolic_cholesky(
                     sym,
                     Side::Lower,
                     match (&perm_fwd, &perm_inv) {
@@ -678,27 +704,24 @@ impl SparseSolver {
                         }
                         _ => SymmetricOrdering::Amd,
                     },
-                    CholeskySymbolicParams {
-                        supernodal_flop_ratio_threshold: match (self.storage, &self.kind) {
-                            (FactorStorage::Auto, _) => SupernodalThreshold::AUTO,
-                            (FactorStorage::Simplicial, _) => SupernodalThreshold::FORCE_SIMPLICIAL,
-                            (FactorStorage::Supernodal, _) => SupernodalThreshold::FORCE_SUPERNODAL,
-                            // SPD: supernodal is faster on every P2 matrix measured
-                            // (potential, n = 9980: numeric 14.4 → 8.0 ms).
-                            (_, SolverKind::Cholesky) => SupernodalThreshold::FORCE_SUPERNODAL,
-                            // Sign-regularised LDLᵀ: keep faer's choice; forcing
-                            // supernodal on the 6.4k-dof mixed solid tangent halved
-                            // its numeric time but made the refined solve miss the
-                            // accuracy check more often (55 LU fallbacks in 5 windows).
-                            _ => SupernodalThreshold::AUTO,
-                        },
-                        ..Default::default()
-                    },
+                    params(),
                 )
                 .map_err(|e| {
                     LinearSolveError::NotFactorizable(format!("symbolic Cholesky failed: {e:?}"))
-                })?,
-            ),
+                })?;
+                let pre = if self.prepermute {
+                    Prepermuted::analyse(a.pattern(), &ordered, params())
+                } else {
+                    None
+                };
+                match pre {
+                    Some((pre, identity)) => {
+                        self.pre = Some(pre);
+                        Symbolic::Cholesky(identity)
+                    }
+                    None => Symbolic::Cholesky(ordered),
+                }
+            }
             SolverKind::Lu => Symbolic::Lu(
                 factorize_symbolic_lu(sym, LuSymbolicParams::default()).map_err(|e| {
                     LinearSolveError::NotFactorizable(format!("symbolic LU failed: {e:?}"))
@@ -779,6 +802,26 @@ impl SparseSolver {
 
     /// One solve with the stored factors, `rhs` overwritten by the solution.
     fn raw_solve(&mut self, rhs: &mut [f64]) {
+        match self.pre.as_mut() {
+            // The factors are of P A Pᵀ: solve for P x, the same copies faer makes
+            // itself around a solve with a permuted symbolic factor.
+            Some(pre) => {
+                let mut px = std::mem::take(&mut pre.x);
+                px.clear();
+                px.extend(pre.fwd.iter().map(|&k| rhs[k]));
+                self.raw_solve_in_factor_order(&mut px);
+                let pre = self.pre.as_mut().expect("still prepermuted");
+                for (r, &k) in rhs.iter_mut().zip(&pre.inv) {
+                    *r = px[k];
+                }
+                pre.x = px;
+            }
+            None => self.raw_solve_in_factor_order(rhs),
+        }
+    }
+
+    /// [`Self::raw_solve`] for a right-hand side already in the symbolic factor's order.
+    fn raw_solve_in_factor_order(&mut self, rhs: &mut [f64]) {
         let n = rhs.len();
         let par = self.par.for_solve();
         let (buf, _) = self
@@ -808,6 +851,180 @@ impl SparseSolver {
             ),
             Symbolic::None => unreachable!("raw_solve after factorize"),
         }
+    }
+}
+
+/// A symmetric matrix in the elimination order of its fill-reducing permutation P, kept
+/// as faer's numeric Cholesky/LDLᵀ reads it (the lower triangle of P A Pᵀ for the
+/// supernodal kernel, the upper for the simplicial one) together with, for each stored
+/// entry, its position in the input matrix's values. Built once per pattern with the
+/// symbolic analysis, whose factor then has the identity order: a refactorisation
+/// gathers the values into place instead of faer counting and permuting the whole
+/// matrix each time (`permute_self_adjoint_to_unsorted`, 12.6 % of a profile of the
+/// Stokes per-geometry work, `fluid-solver/examples/prepare_cost.rs`), and the factors
+/// are the same bits (the same numeric kernel on the same entries).
+struct Prepermuted {
+    /// `fwd[k]`: the dof eliminated k-th.
+    fwd: Vec<usize>,
+    /// `inv[dof]`: its position in the elimination order.
+    inv: Vec<usize>,
+    side: Side,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// Index into the input matrix's values of each stored entry.
+    src: Vec<usize>,
+    values: Vec<f64>,
+    /// The regularisation signs in elimination order.
+    signs: Vec<i8>,
+    /// Solve scratch.
+    x: Vec<f64>,
+}
+
+impl Prepermuted {
+    /// The lower triangle of `pattern` (what faer reads with `Side::Lower`) permuted by
+    /// `inv` into one triangle (`side`) of P A Pᵀ: column pointers, row indices, source
+    /// positions. The entries of a column are in faer's own order
+    /// (`permute_self_adjoint_to_unsorted`: by source column, then source row), not
+    /// sorted: the simplicial kernel's summation order follows it.
+    fn permuted_half(
+        pattern: &SparsityPattern,
+        inv: &[usize],
+        side: Side,
+    ) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+        let n = pattern.n();
+        let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+        let target = |i: usize, j: usize| {
+            let (a, b) = (inv[i], inv[j]);
+            // (row, column) of the entry in the stored triangle
+            match side {
+                Side::Lower => (a.max(b), a.min(b)),
+                Side::Upper => (a.min(b), a.max(b)),
+            }
+        };
+        let mut count = vec![0usize; n + 1];
+        for j in 0..n {
+            for &i in &ri[cp[j]..cp[j + 1]] {
+                if i >= j {
+                    count[target(i, j).1 + 1] += 1;
+                }
+            }
+        }
+        for c in 0..n {
+            count[c + 1] += count[c];
+        }
+        let col_ptr = count.clone();
+        let nnz = col_ptr[n];
+        let mut row_idx = vec![0usize; nnz];
+        let mut src = vec![0usize; nnz];
+        let mut next = count;
+        for j in 0..n {
+            for k in cp[j]..cp[j + 1] {
+                let i = ri[k];
+                if i >= j {
+                    let (r, c) = target(i, j);
+                    row_idx[next[c]] = r;
+                    src[next[c]] = k;
+                    next[c] += 1;
+                }
+            }
+        }
+        (col_ptr, row_idx, src)
+    }
+
+    /// From the symbolic factor `ordered` of a matrix with `pattern` (its own
+    /// permutation): the prepermuted matrix and the symbolic factor of P A Pᵀ in the
+    /// identity order, or `None` when `ordered` has no permutation or the second analysis
+    /// does not reproduce the first's factor (then the caller keeps `ordered`).
+    fn analyse(
+        pattern: &SparsityPattern,
+        ordered: &SymbolicCholesky<usize>,
+        params: CholeskySymbolicParams<'_>,
+    ) -> Option<(Prepermuted, SymbolicCholesky<usize>)> {
+        use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
+        use faer::sparse::SymbolicSparseColMatRef;
+        let n = pattern.n();
+        let (fwd, inv) = ordered.perm().map(|p| {
+            let (f, i) = p.arrays();
+            (f.to_vec(), i.to_vec())
+        })?;
+        let supernodal = matches!(ordered.raw(), SymbolicCholeskyRaw::Supernodal(_));
+        let side = if supernodal { Side::Lower } else { Side::Upper };
+        // faer's symbolic analysis reads the upper triangle in the identity order
+        let upper = if supernodal {
+            Some(Self::permuted_half(pattern, &inv, Side::Upper))
+        } else {
+            None
+        };
+        let (col_ptr, row_idx, src) = Self::permuted_half(pattern, &inv, side);
+        let (ucp, uri) = match &upper {
+            Some((c, r, _)) => (c.as_slice(), r.as_slice()),
+            None => (col_ptr.as_slice(), row_idx.as_slice()),
+        };
+        let identity = factorize_symbolic_cholesky(
+            SymbolicSparseColMatRef::new_unsorted_checked(n, n, ucp, None, uri),
+            Side::Upper,
+            SymmetricOrdering::Identity,
+            params,
+        )
+        .ok()?;
+        let same = identity.len_val() == ordered.len_val()
+            && match (identity.raw(), ordered.raw()) {
+                (SymbolicCholeskyRaw::Supernodal(a), SymbolicCholeskyRaw::Supernodal(b)) => {
+                    a.supernode_begin() == b.supernode_begin()
+                        && a.supernode_end() == b.supernode_end()
+                        && a.col_ptr_for_val() == b.col_ptr_for_val()
+                }
+                (SymbolicCholeskyRaw::Simplicial(a), SymbolicCholeskyRaw::Simplicial(b)) => {
+                    a.col_ptr() == b.col_ptr()
+                }
+                _ => false,
+            };
+        if !same {
+            tracing::debug!(n, "prepermuted analysis differs from the ordered one: not used");
+            return None;
+        }
+        let nnz = src.len();
+        Some((
+            Prepermuted {
+                fwd,
+                inv,
+                side,
+                col_ptr,
+                row_idx,
+                src,
+                values: vec![0.0; nnz],
+                signs: vec![0; n],
+                x: Vec::with_capacity(n),
+            },
+            identity,
+        ))
+    }
+
+    /// The values of `a` (the pattern this was built for) into place.
+    fn gather(&mut self, a: &CscMatrix) {
+        let v = &a.values;
+        for (d, &k) in self.values.iter_mut().zip(&self.src) {
+            *d = v[k];
+        }
+    }
+
+    /// `signs` (dof order) into elimination order.
+    fn permute_signs(&mut self, signs: &[i8]) {
+        for (d, &k) in self.signs.iter_mut().zip(&self.fwd) {
+            *d = signs[k];
+        }
+    }
+
+    fn as_faer(&self) -> faer::sparse::SparseColMatRef<'_, usize, f64> {
+        let n = self.fwd.len();
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_unsorted_checked(
+            n,
+            n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        faer::sparse::SparseColMatRef::new(sym, &self.values)
     }
 }
 
@@ -891,15 +1108,22 @@ fn regularization_scale(
 /// Pivots of the LDLᵀ factor `d` with `|d| == delta` exactly: faer replaces a pivot of
 /// the wrong sign or below `ε` by `±δ`, and a computed pivot equal to `δ` to the bit
 /// is not met in practice, so this counts the regularised pivots.
+///
+/// `fwd` is the elimination order when the matrix was factorised prepermuted (the
+/// symbolic factor's own order is then the identity).
 fn regularized_pivot_dofs(
     s: &SymbolicCholesky<usize>,
+    fwd: Option<&[usize]>,
     l_values: &[f64],
     delta: f64,
     out: &mut Vec<usize>,
 ) {
     use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
     out.clear();
-    let dof = |k: usize| s.perm().map_or(k, |p| p.arrays().0[k]);
+    let dof = |k: usize| match fwd {
+        Some(f) => f[k],
+        None => s.perm().map_or(k, |p| p.arrays().0[k]),
+    };
     match s.raw() {
         SymbolicCholeskyRaw::Simplicial(sy) => {
             let cp = sy.col_ptr();
@@ -1009,18 +1233,47 @@ impl LinearSolver for SparseSolver {
         }
         let t = Instant::now();
         let par = self.factor_par(n);
+        let reg_scale = match &self.kind {
+            SolverKind::SignedLdlt { signs } => {
+                let scale = regularization_scale(
+                    a,
+                    signs,
+                    &mut self.effective_signs,
+                    &mut self.work_x,
+                    self.reg_delta,
+                    self.reg_epsilon,
+                );
+                if let Some(pre) = self.pre.as_mut() {
+                    pre.permute_signs(&self.effective_signs);
+                }
+                scale
+            }
+            _ => (0.0, 0.0),
+        };
+        if let Some(pre) = self.pre.as_mut() {
+            pre.gather(a);
+        }
         let (buf, _) = self
             .factor_buf
             .as_mut()
             .expect("factor buffer allocated with the symbolic analysis");
         let stack = MemStack::new(buf);
-        let a_f = a.as_faer();
+        // In elimination order when prepermuted: faer then factorises it as given.
+        let (a_f, side, reg_signs, perm_fwd) = match &self.pre {
+            Some(pre) => (
+                pre.as_faer(),
+                pre.side,
+                pre.signs.as_slice(),
+                Some(pre.fwd.as_slice()),
+            ),
+            None => (a.as_faer(), Side::Lower, self.effective_signs.as_slice(), None),
+        };
         match (&self.symbolic, &self.kind) {
             (Symbolic::Cholesky(s), SolverKind::Cholesky) => {
                 s.factorize_numeric_llt::<f64>(
                     &mut self.l_values,
                     a_f,
-                    Side::Lower,
+                    side,
                     LltRegularization::default(),
                     par,
                     stack,
@@ -1032,31 +1285,30 @@ impl LinearSolver for SparseSolver {
                     ))
                 })?;
             }
-            (Symbolic::Cholesky(s), SolverKind::SignedLdlt { signs }) => {
-                let (delta, epsilon) = regularization_scale(
-                    a,
-                    signs,
-                    &mut self.effective_signs,
-                    &mut self.work_x,
-                    self.reg_delta,
-                    self.reg_epsilon,
-                );
+            (Symbolic::Cholesky(s), SolverKind::SignedLdlt { .. }) => {
+                let (delta, epsilon) = reg_scale;
                 let reg = LdltRegularization {
-                    dynamic_regularization_signs: Some(self.effective_signs.as_slice()),
+                    dynamic_regularization_signs: Some(reg_signs),
                     dynamic_regularization_delta: delta,
                     dynamic_regularization_epsilon: epsilon,
                 };
                 s.factorize_numeric_ldlt::<f64>(
                     &mut self.l_values,
                     a_f,
-                    Side::Lower,
+                    side,
                     reg,
                     par,
                     stack,
                     Default::default(),
                 )
                 .map_err(|e| LinearSolveError::NotFactorizable(format!("LDLᵀ: {e:?}")))?;
-                regularized_pivot_dofs(s, &self.l_values, delta, &mut self.regularized_pivots);
+                regularized_pivot_dofs(
+                    s,
+                    perm_fwd,
+                    &self.l_values,
+                    delta,
+                    &mut self.regularized_pivots,
+                );
             }
             (Symbolic::Lu(s), SolverKind::Lu) => {
                 s.factorize_numeric_lu::<f64>(
@@ -1696,6 +1948,90 @@ mod tests {
     /// size threshold; supernodal and simplicial storage) solve Taylor–Hood Stokes to the
     /// same answer as one thread, to 1e-12 of each block's scale (the summation order of
     /// the parallel updates may differ, so equality is to round-off, not bits).
+    /// The prepermuted refactorisation (values gathered into faer's elimination order
+    /// once the pattern is analysed) gives the same factor and solutions to the bit as
+    /// faer permuting the matrix itself, for LLᵀ and the signed LDLᵀ, supernodal and
+    /// simplicial, with AMD, grouped AMD and a given ordering, over refactorisations.
+    #[test]
+    fn prepermuted_factorisation_is_bit_identical() {
+        let check = |a: &CscMatrix, b: &[f64], make: &dyn Fn() -> SparseSolver, what: &str| {
+            let mut on = make();
+            let mut off = make();
+            off.prepermute = false;
+            for round in 0..2 {
+                let mut a2 = a.clone();
+                // a second round with changed values on the same pattern
+                if round == 1 {
+                    // symmetric: the factor depends on the entry's (i, j) as a set
+                    let pat = a2.pattern().clone();
+                    for j in 0..pat.n() {
+                        for k in pat.col_ptr()[j]..pat.col_ptr()[j + 1] {
+                            let i = pat.row_idx()[k];
+                            a2.values[k] *= 1.0 + 1e-3 * ((i + j) % 7) as f64;
+                        }
+                    }
+                }
+                on.factorize(&a2).unwrap();
+                off.factorize(&a2).unwrap();
+                assert!(on.pre.is_some() && off.pre.is_none(), "{what}");
+                assert_eq!(on.is_supernodal(), off.is_supernodal(), "{what}");
+                assert_eq!(on.l_values.len(), off.l_values.len(), "{what}");
+                assert!(
+                    on.l_values
+                        .iter()
+                        .zip(&off.l_values)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{what}: factor values differ"
+                );
+                assert_eq!(on.regularized_pivots, off.regularized_pivots, "{what}");
+                let (mut x, mut y) = (b.to_vec(), b.to_vec());
+                on.solve_in_place(&a2, &mut x).unwrap();
+                off.solve_in_place(&a2, &mut y).unwrap();
+                assert!(
+                    x.iter().zip(&y).all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "{what}: solutions differ"
+                );
+            }
+        };
+        let lap = laplace(30, 0.0);
+        let bl = rhs(lap.n());
+        for storage in [FactorStorage::Default, FactorStorage::Simplicial] {
+            check(
+                &lap,
+                &bl,
+                &|| SparseSolver::cholesky(Parallelism::Sequential).with_factor_storage(storage),
+                &format!("cholesky {storage:?}"),
+            );
+        }
+        let (a, b, signs) = taylor_hood(12, 1.0, 1.0, 0.5);
+        let groups = node_groups(&signs);
+        let rev: Vec<usize> = (0..a.n()).rev().collect();
+        for storage in [FactorStorage::Supernodal, FactorStorage::Simplicial] {
+            for ordering in [
+                FillOrdering::Amd,
+                FillOrdering::GroupedAmd {
+                    group_of_dof: groups.clone(),
+                },
+                FillOrdering::Custom { fwd: rev.clone() },
+            ] {
+                let what = format!("signed LDLᵀ {storage:?} {ordering:?}")
+                    .chars()
+                    .take(60)
+                    .collect::<String>();
+                check(
+                    &a,
+                    &b,
+                    &|| {
+                        SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+                            .with_factor_storage(storage)
+                            .with_ordering(ordering.clone())
+                    },
+                    &what,
+                );
+            }
+        }
+    }
+
     #[test]
     fn parallel_factorization_matches_sequential() {
         let (a, b, signs) = taylor_hood(24, 1.0, 1.0, 0.5);
