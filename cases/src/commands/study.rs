@@ -139,17 +139,14 @@ impl WatchedStepper {
             if rel.is_finite() {
                 r.max_relative_area_change = r.max_relative_area_change.max(rel);
             }
-            let coords = fem_kernel::mesh::displaced(&s.mesh.nodes, &d);
-            let q = fem_kernel::quality::mesh_quality_at(&s.mesh, &coords);
-            r.min_solid_relative_det_j = r.min_solid_relative_det_j.min(q.min_relative_det_j);
         }
-        let f = match self.inner.built.fluid.lock() {
-            Ok(f) => f,
-            Err(p) => p.into_inner(),
+        let [solid, fluid] = self.inner.min_relative_det_j();
+        r.min_solid_relative_det_j = r.min_solid_relative_det_j.min(solid);
+        r.min_fluid_relative_det_j = r.min_fluid_relative_det_j.min(fluid);
+        r.remeshes = match self.inner.built.fluid.lock() {
+            Ok(f) => f.remeshes,
+            Err(p) => p.into_inner().remeshes,
         };
-        let q = fem_kernel::quality::mesh_quality(f.solver.mesh());
-        r.min_fluid_relative_det_j = r.min_fluid_relative_det_j.min(q.min_relative_det_j);
-        r.remeshes = f.remeshes;
     }
 }
 
@@ -184,6 +181,9 @@ impl CoupledStepper for WatchedStepper {
     }
     fn mean_velocity(&self) -> [f64; 2] {
         self.inner.mean_velocity()
+    }
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        self.inner.boundary_velocity()
     }
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         self.inner.save_checkpoint()

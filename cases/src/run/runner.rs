@@ -11,6 +11,7 @@
 //!     coupling.csv row             (iterations, residual, QN columns, retries, rejections,
 //!                                   time error, fallbacks, stage times)
 //!     at output times: series.csv row (t, xc, yc, up, vp, theta_deg, bend, stretch_D, iters, residual),
+//!                      interface.csv rows (t, node, x, y, vx, vy of every interface node),
 //!                      outlines at output.outline_times, stepper frames (VTU) and flow pictures
 //!     every time.checkpoint_every windows: checkpoint.bin (runner state + stepper state), atomically
 //! ```
@@ -79,10 +80,22 @@ pub trait CoupledStepper {
     fn particle_boundary(&self) -> Vec<[f64; 2]>;
     /// Seed eq. 13 mean particle velocity (area average of ∂w/∂t), m/s.
     fn mean_velocity(&self) -> [f64; 2];
+    /// Velocity (m/s) of the nodes of [`CoupledStepper::particle_boundary`], same order, as
+    /// the solid's integrator gives it (the interface velocity the fluid sees); default: none
+    /// (written as zeros in `interface.csv`).
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        None
+    }
     /// The whole state (solvers, coupler history) for a checkpoint.
     fn save_checkpoint(&self) -> Result<Vec<u8>, String>;
     /// Restores a state written by `save_checkpoint`.
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String>;
+    /// Smallest relative det J ([-], ≤ 0: an inverted element) of the deformed solid mesh and
+    /// of the fluid mesh now, as `[solid, fluid]`; NaN for a mesh this process does not hold
+    /// (the fluid served by another process) or a stepper without meshes (the default).
+    fn min_relative_det_j(&self) -> [f64; 2] {
+        [f64::NAN; 2]
+    }
     /// Writes output frame `index` (VTU files) into `dir`; default: none.
     fn write_frame(&self, _dir: &Path, _index: usize) -> Result<FrameFiles, String> {
         Ok(FrameFiles { files: Vec::new() })
@@ -151,6 +164,8 @@ pub struct RunnerState {
     pub checkpoints_written: usize,
     pub prev_theta: Option<f64>,
     pub series: CsvTable,
+    /// `interface.csv` rows ([`INTERFACE_HEADER`]).
+    pub interface: CsvTable,
     pub coupling: CsvTable,
     pub outlines: Vec<LabelledOutline>,
     pub outline_times_done: Vec<bool>,
@@ -188,6 +203,11 @@ pub struct RunSummary {
     pub rejected_windows: usize,
     /// Mesh moves that fell back (a failed remesh carried on with the moved mesh).
     pub mesh_fallbacks: usize,
+    /// Windows that remeshed the fluid.
+    pub remeshes: usize,
+    /// Smallest relative det J ([-]) of the deformed solid mesh and of the fluid mesh over the
+    /// windows of this run, `[solid, fluid]` (NaN when no window recorded it).
+    pub min_det_j: [f64; 2],
     pub out: PathBuf,
 }
 
@@ -239,12 +259,21 @@ pub const SERIES_HEADER: [&str; 10] = [
     "residual",
 ];
 
+/// `interface.csv` columns: one row per interface node per output time: the node's index in
+/// the interface order ([`CoupledStepper::particle_boundary`]), its position (m) and velocity
+/// (m/s). Two runs of one scene have the same interface nodes, so their rows compare node by
+/// node: this is the interface motion `time.tolerance` controls (`coupler/src/timestep.rs`).
+pub const INTERFACE_HEADER: [&str; 6] = ["t", "node", "x", "y", "vx", "vy"];
+
 /// `coupling.csv` columns: one row per accepted window. `residual` is the final relative
 /// displacement residual, or the absolute one (m) where `residual_absolute` is 1 (zero
 /// reference, e.g. a body at rest); `retries` / `rejections` count the failed / error-rejected
 /// attempts of this window before it was accepted; `time_error` is the relative local error
-/// estimate (empty before the window has enough history, or without `time.tolerance`); the
-/// `<stage>_s` columns are wall seconds per coupler stage.
+/// estimate (empty before the window has enough history, or without `time.tolerance`);
+/// `min_det_j_solid` / `min_det_j_fluid` are the smallest relative det J of the deformed solid
+/// mesh and of the fluid mesh at the window's end (`min_det_j_fluid` is empty when the fluid runs
+/// in another process);
+/// the `<stage>_s` columns are wall seconds per coupler stage.
 fn coupling_header() -> Vec<String> {
     let mut h: Vec<String> = [
         "window",
@@ -263,6 +292,8 @@ fn coupling_header() -> Vec<String> {
         "retries",
         "rejections",
         "time_error",
+        "min_det_j_solid",
+        "min_det_j_fluid",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -290,6 +321,10 @@ pub fn csv_headers() -> Vec<(&'static str, Vec<String>)> {
             SERIES_HEADER.iter().map(|s| s.to_string()).collect(),
         ),
         ("coupling.csv", coupling_header()),
+        (
+            "interface.csv",
+            INTERFACE_HEADER.iter().map(|s| s.to_string()).collect(),
+        ),
     ]
 }
 
@@ -343,6 +378,7 @@ pub fn run(
             checkpoints_written: 0,
             prev_theta: Some(scene.particle.angle_deg),
             series: CsvTable::new(&SERIES_HEADER),
+            interface: CsvTable::new(&INTERFACE_HEADER),
             coupling: coupling_table(),
             outlines: Vec::new(),
             outline_times_done: vec![false; scene.output.outline_times.len()],
@@ -487,6 +523,7 @@ pub fn run(
             state.pending_rejections as f64,
             report.error_estimate.unwrap_or(f64::NAN),
         ];
+        row.extend(stepper.min_relative_det_j());
         row.extend(report.seconds.iter().map(|(_, s)| s));
         row.push(seconds);
         state.pending_retries = 0;
@@ -555,6 +592,17 @@ pub fn run(
     } else {
         iters_all.iter().sum::<f64>() / iters_all.len() as f64
     };
+    let smallest = |name: &str| {
+        state
+            .coupling
+            .column(name)
+            .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
+            .unwrap_or(f64::NAN)
+    };
+    let remeshes = state
+        .coupling
+        .column("remeshed")
+        .map_or(0, |c| c.iter().filter(|&&x| x > 0.5).count());
     Ok(RunSummary {
         windows: state.window,
         t_end: state.t,
@@ -564,6 +612,8 @@ pub fn run(
         retried_windows: state.failures,
         rejected_windows: state.rejections,
         mesh_fallbacks: state.mesh_fallbacks,
+        remeshes,
+        min_det_j: [smallest("min_det_j_solid"), smallest("min_det_j_fluid")],
         out: dir,
     })
 }
@@ -652,6 +702,19 @@ fn write_output_row(
             state.t
         ))
     })?;
+    let vb = stepper.boundary_velocity();
+    for (k, x) in b.iter().enumerate() {
+        let v = vb.as_ref().and_then(|v| v.get(k)).copied().unwrap_or([0.0; 2]);
+        state
+            .interface
+            .push(vec![state.t, k as f64, x[0], x[1], v[0], v[1]])
+            .map_err(|e| {
+                RunError::Failed(format!(
+                    "interface.csv at t = {:.6e} s: {e}; stopping rather than writing it",
+                    state.t
+                ))
+            })?;
+    }
     let tol = 1e-9 * scene.time.step.max(1e-30);
     for (k, &to) in scene.output.outline_times.iter().enumerate() {
         if !state.outline_times_done[k] && state.t + tol >= to {
@@ -692,6 +755,10 @@ fn finish_outputs(scene: &Scene, state: &RunnerState, dir: &Path) -> Result<(), 
     state
         .coupling
         .write(&dir.join("coupling.csv"))
+        .map_err(RunError::Failed)?;
+    state
+        .interface
+        .write(&dir.join("interface.csv"))
         .map_err(RunError::Failed)?;
     write_pvd_index(state, dir)?;
     if scene.output.pictures {
