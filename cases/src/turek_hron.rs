@@ -38,26 +38,28 @@
 //! mm at 5.41 Hz (paper 1.48 ± 34.38 at 5.3), drag 457.2 ± 25.7 N/m (457.3 ± 22.66), 7.6
 //! coupling iterations per window in the periodic state.
 //!
-//! Deviation from [`crate::system`]: the mesh motion here is the bare
-//! [`HarmonicExtension`] (every outer boundary node fixed, no window, no remeshing), as the
-//! benchmark asks, and the fluid's interface has the extra cylinder nodes.
+//! The benchmark uses the scene runs' fluid and solid adapters (`adapters/`) and time loop
+//! (`run/runner.rs`, with its own probe: point-A displacement, drag and lift). Deviation from
+//! [`crate::system`]: the domain motion is the bare harmonic extension
+//! ([`FixedBoundaryMotion`]: every outer boundary node fixed, no window, no remeshing), as the
+//! benchmark asks, and the fluid solver's interface has the extra cylinder nodes.
 
 // `!(x > y)` is deliberate (NaN must fail); Newmark updates index several arrays at once.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::error::CommandError;
 use crate::outputs::files;
-use coupler::participant::{InterfaceMotion, MeshMoveReport, ParticipantError};
-use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, FluidParticipant, SchemeKind};
-use fem_kernel::mesh::displaced;
+use crate::run::runner::{
+    drive, CoupledStepper, FailureKind, Observation, Probe, RunError, Schedule, WindowFailure,
+    WindowReport,
+};
+use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, SchemeKind};
 use fem_kernel::meshgen::{mesh_turek_hron, TurekHronGeometry, TurekHronMesh, TurekHronSizing};
 use fluid_solver::{
     FlowBoundaryConditions, FluidBoundaryKind, FluidEffects, FluidParams, FluidSolver,
-    FluidSolverOptions, InflowProfile, InterfaceForces,
+    FluidSolverOptions, InflowProfile,
 };
-use mesh_mover::{
-    ExtensionBoundary, ExtensionParams, HarmonicExtension, MeshVelocityScheme, PositionHistory,
-};
+use mesh_mover::{ExtensionBoundary, ExtensionParams, HarmonicExtension};
 use solid_solver::{
     HyperelasticSolid, MaterialModel, NewtonSettings, SolidConfig, Support, TimeIntegration,
 };
@@ -67,8 +69,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+use crate::adapters::fluid::{FixedBoundaryMotion, FluidSide, SharedFluid};
+use crate::adapters::lock;
 use crate::adapters::solid::{SharedSolid, SolidSide};
-use crate::adapters::{flat, lock, pairs, perr};
 
 /// Which benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -236,114 +239,6 @@ pub fn ramp_factor(t: f64, ramp_time: f64) -> f64 {
     }
 }
 
-/// Fluid side: solver, harmonic extension, position history.
-pub struct TurekHronFluid {
-    /// The fluid solver (its interface: flag nodes, then cylinder nodes).
-    pub solver: FluidSolver,
-    extension: HarmonicExtension,
-    history: PositionHistory,
-    reference_coords: Vec<[f64; 2]>,
-    /// Flag interface nodes (= coupler interface length / 2).
-    n_flag: usize,
-    steady: bool,
-    candidate: Option<Vec<[f64; 2]>>,
-    /// Forces of the last flow solve (all body nodes), SI.
-    pub last_forces: Option<InterfaceForces>,
-    displacement_buffer: Vec<[f64; 2]>,
-    /// Step (s) of the window in progress (for the position history).
-    window_dt: f64,
-}
-
-impl TurekHronFluid {
-    fn move_to(&mut self, dt: f64, flag_displacement: &[f64]) -> Result<(), ParticipantError> {
-        let n_body = self.solver.interface_nodes().len();
-        let mut d = vec![[0.0; 2]; n_body];
-        for (k, p) in pairs(flag_displacement).into_iter().enumerate() {
-            d[k] = p;
-        }
-        self.extension
-            .extend(&d, &mut self.displacement_buffer)
-            .map_err(|e| perr(format!("mesh motion: {e}")))?;
-        let coords = displaced(&self.reference_coords, &self.displacement_buffer);
-        let mut w = vec![[0.0; 2]; coords.len()];
-        if !self.steady {
-            self.history
-                .velocity(MeshVelocityScheme::Bdf2, &coords, dt, &mut w);
-        }
-        self.solver
-            .set_mesh_motion(&coords, &w)
-            .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
-        self.candidate = Some(coords);
-        Ok(())
-    }
-}
-
-/// Adapter: [`TurekHronFluid`] as the coupler's fluid participant.
-pub struct SharedTurekHronFluid(pub Arc<Mutex<TurekHronFluid>>);
-
-impl FluidParticipant for SharedTurekHronFluid {
-    fn interface_len(&self) -> usize {
-        2 * lock(&self.0).n_flag
-    }
-    fn begin_window(&mut self, _time: f64, _dt: f64) -> Result<(), ParticipantError> {
-        Ok(())
-    }
-    fn restore(&mut self) -> Result<(), ParticipantError> {
-        // History moves only on accept; the mesh is recomputed from the reference each time.
-        Ok(())
-    }
-    fn move_mesh(
-        &mut self,
-        dt: f64,
-        interface_displacement: &[f64],
-    ) -> Result<MeshMoveReport, ParticipantError> {
-        lock(&self.0).move_to(dt, interface_displacement)?;
-        Ok(MeshMoveReport::default())
-    }
-    fn solve_flow(
-        &mut self,
-        dt: f64,
-        motion: &InterfaceMotion,
-    ) -> Result<Vec<f64>, ParticipantError> {
-        let mut s = lock(&self.0);
-        let n_body = s.solver.interface_nodes().len();
-        let mut v = vec![[0.0; 2]; n_body];
-        let f = if s.steady {
-            s.solver
-                .solve_steady(&v)
-                .map_err(|e| perr(format!("steady flow: {e}")))?
-        } else {
-            for (k, p) in pairs(&motion.velocity).into_iter().enumerate() {
-                v[k] = p;
-            }
-            s.solver
-                .solve_flow(dt, &v)
-                .map_err(|e| perr(format!("flow: {e}")))?
-        };
-        let n_flag = s.n_flag;
-        let out = flat(&f.total()[..n_flag]);
-        if let Some(k) = out.iter().position(|x| !x.is_finite()) {
-            return Err(perr(format!(
-                "fluid interface force component {k} is not finite"
-            )));
-        }
-        s.last_forces = Some(f);
-        Ok(out)
-    }
-    fn accept_window(&mut self) -> Result<(), ParticipantError> {
-        let mut s = lock(&self.0);
-        s.solver.accept_step();
-        if let Some(c) = s.candidate.take() {
-            if !s.steady {
-                // dt of this window: the solver's BDF keeps its own; the history needs it too
-                let dt = s.window_dt;
-                s.history.push(c, dt);
-            }
-        }
-        Ok(())
-    }
-}
-
 /// One sample of a run (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TurekHronSample {
@@ -366,8 +261,9 @@ pub struct TurekHronSample {
 pub struct TurekHronRun {
     /// Options it was built with.
     pub options: TurekHronOptions,
-    /// Fluid side.
-    pub fluid: Arc<Mutex<TurekHronFluid>>,
+    /// Fluid side (its solver's interface: flag nodes, then cylinder nodes; the coupler's:
+    /// the flag nodes).
+    pub fluid: Arc<Mutex<FluidSide<FixedBoundaryMotion>>>,
     /// Solid side.
     pub solid: Arc<Mutex<SolidSide>>,
     /// The coupler.
@@ -377,6 +273,8 @@ pub struct TurekHronRun {
     inflow_factor: Arc<AtomicU64>,
     /// Seconds spent meshing and setting up.
     pub setup_seconds: f64,
+    /// Why the last window failed (the message of [`TurekHronRun::step`]).
+    last_failure: Option<String>,
 }
 
 impl TurekHronRun {
@@ -465,19 +363,19 @@ impl TurekHronRun {
         .map_err(|e| format!("mesh motion: {e}"))?;
         let extension = HarmonicExtension::new(&fluid_mesh, &boundary, ExtensionParams::default())
             .map_err(|e| format!("mesh motion: {e}"))?;
-        let n_nodes = fluid_mesh.n_nodes();
-        let fluid = Arc::new(Mutex::new(TurekHronFluid {
+        let reference_interface: Vec<[f64; 2]> = mesh
+            .interface
+            .fluid_nodes
+            .iter()
+            .map(|&n| fluid_mesh.nodes[n])
+            .collect();
+        let mut side = FluidSide::new(
             solver,
-            extension,
-            history: PositionHistory::new(fluid_mesh.nodes.clone()),
-            reference_coords: fluid_mesh.nodes.clone(),
-            n_flag: mesh.interface.fluid_nodes.len(),
-            steady: case.is_steady(),
-            candidate: None,
-            last_forces: None,
-            displacement_buffer: vec![[0.0; 2]; n_nodes],
-            window_dt: 0.0,
-        }));
+            FixedBoundaryMotion::new(&fluid_mesh, extension, case.is_steady()),
+            reference_interface,
+        );
+        side.steady = case.is_steady();
+        let fluid = Arc::new(Mutex::new(side));
         // Solid.
         let integrator = if case.is_steady() {
             TimeIntegration::QuasiStatic
@@ -542,8 +440,7 @@ impl TurekHronRun {
                 ..Default::default()
             }
         };
-        let fl =
-            coupler::transport::ParticipantLink::spawn_fluid(SharedTurekHronFluid(fluid.clone()));
+        let fl = coupler::transport::ParticipantLink::spawn_fluid(SharedFluid(fluid.clone()));
         let sl = coupler::transport::ParticipantLink::spawn_solid(SharedSolid(solid.clone()));
         let coupler = Coupler::new(config, fl, sl, Box::new(IqnIls::new(acc)))
             .map_err(|e| format!("coupler: {e}"))?;
@@ -555,18 +452,26 @@ impl TurekHronRun {
             mesh,
             inflow_factor,
             setup_seconds: t0.elapsed().as_secs_f64(),
+            last_failure: None,
         })
     }
 
     /// Advance one coupled window of `dt` (s) (FSI1: the one steady window; `dt` only labels
     /// it). Returns the sample at its end.
     pub fn step(&mut self, dt: f64) -> Result<TurekHronSample, String> {
+        let report = self.advance(dt)?;
+        let mut s = self.sample()?;
+        s.iterations = report.iterations;
+        Ok(s)
+    }
+
+    /// Advance one coupled window of `dt` (s): the inflow ramp at its end, the coupler.
+    fn advance(&mut self, dt: f64) -> Result<WindowReport, String> {
         let t_end = self.coupler.time() + dt;
         self.inflow_factor.store(
             ramp_factor(t_end, self.options.ramp_time).to_bits(),
             Ordering::Relaxed,
         );
-        lock(&self.fluid).window_dt = dt;
         let report = self
             .coupler
             .advance(dt)
@@ -577,9 +482,7 @@ impl TurekHronRun {
                 report.iterations
             ));
         }
-        let mut s = self.sample()?;
-        s.iterations = report.iterations;
-        Ok(s)
+        Ok(report)
     }
 
     /// Current point-A displacement, drag and lift.
@@ -591,7 +494,7 @@ impl TurekHronRun {
                 Some(forces) => {
                     let total = forces.total();
                     let mut ff = [0.0; 2];
-                    for v in &total[..fl.n_flag] {
+                    for v in &total[..fl.reference_interface.len()] {
                         ff[0] += v[0];
                         ff[1] += v[1];
                     }
@@ -626,6 +529,160 @@ impl TurekHronRun {
     }
 }
 
+/// The benchmark on the one time loop (`run/runner.rs`). Its windows are not retried at a
+/// smaller step (the step is the benchmark's), and it keeps no checkpoint.
+impl CoupledStepper for TurekHronRun {
+    fn step_window(&mut self, _t: f64, dt: f64) -> Result<WindowReport, WindowFailure> {
+        self.advance(dt).map_err(|reason| {
+            self.last_failure = Some(reason.clone());
+            WindowFailure {
+                reason,
+                kind: FailureKind::Fatal,
+            }
+        })
+    }
+    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
+        Err("a Turek–Hron run keeps no checkpoint".into())
+    }
+    fn load_checkpoint(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Err("a Turek–Hron run keeps no checkpoint".into())
+    }
+}
+
+/// The benchmark's probe: point-A displacement, drag and lift after every window
+/// ([`TurekHronRun::sample`]); with a file, `series.csv` (t, u_x(A), u_y(A), drag, lift,
+/// coupling iterations) as it goes; unless quiet, a progress line on stderr every
+/// `report_every` windows.
+struct SampleProbe {
+    samples: Vec<TurekHronSample>,
+    csv: Option<std::fs::File>,
+    quiet: bool,
+    /// Windows between two progress lines (and flushes of the file).
+    report_every: usize,
+    /// Windows of the run (for the progress line).
+    steps: usize,
+    /// The start of the run (for the progress line).
+    t0: Instant,
+    /// A sample that could not be taken (non-finite): the run stops there.
+    failure: Option<String>,
+    /// The file could not be written.
+    io_error: Option<String>,
+}
+
+impl SampleProbe {
+    fn new(
+        csv: Option<std::fs::File>,
+        quiet: bool,
+        steps: usize,
+        report_every: usize,
+        t0: Instant,
+    ) -> Self {
+        SampleProbe {
+            samples: Vec::with_capacity(steps),
+            csv,
+            quiet,
+            report_every,
+            steps,
+            t0,
+            failure: None,
+            io_error: None,
+        }
+    }
+
+    fn write_row(&mut self, s: &TurekHronSample, k: usize) -> std::io::Result<()> {
+        if let Some(f) = self.csv.as_mut() {
+            writeln!(
+                f,
+                "{:.6},{:.8e},{:.8e},{:.8e},{:.8e},{}",
+                s.time, s.displacement_a[0], s.displacement_a[1], s.drag, s.lift, s.iterations
+            )?;
+            if k % self.report_every == 0 {
+                f.flush()?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Probe<TurekHronRun> for SampleProbe {
+    fn observe(&mut self, run: &mut TurekHronRun, at: &Observation<'_>) -> Result<(), RunError> {
+        let Some(report) = at.report else {
+            return Ok(());
+        };
+        let mut s = run.sample().map_err(|e| {
+            self.failure = Some(e.clone());
+            RunError::Failed(e)
+        })?;
+        s.iterations = report.iterations;
+        let k = at.window;
+        self.write_row(&s, k).map_err(|e| {
+            self.io_error = Some(e.to_string());
+            RunError::Failed(e.to_string())
+        })?;
+        self.samples.push(s);
+        if !self.quiet && k % self.report_every == 0 {
+            let recent = &self.samples[self.samples.len().saturating_sub(self.report_every)..];
+            let it =
+                recent.iter().map(|s| s.iterations).sum::<usize>() as f64 / recent.len() as f64;
+            eprintln!(
+                "t = {:.3} s ({k}/{}): u(A) = ({:+.4e}, {:+.4e}) m, drag {:.3}, lift {:+.3} N/m, {:.1} it/window, {:.0} s",
+                s.time,
+                self.steps,
+                s.displacement_a[0],
+                s.displacement_a[1],
+                s.drag,
+                s.lift,
+                it,
+                self.t0.elapsed().as_secs_f64()
+            );
+        }
+        Ok(())
+    }
+    fn save(&self) -> Result<Vec<u8>, String> {
+        Err("a Turek–Hron run keeps no checkpoint".into())
+    }
+    fn load(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Err("a Turek–Hron run keeps no checkpoint".into())
+    }
+}
+
+/// `steps` windows of `dt` (s) through the time loop, no run folder: `Ok(None)` when all
+/// went through, `Ok(Some(why))` when a window or a sample failed (the samples up to it are in
+/// `probe`), `Err` when the series file could not be written.
+fn run_windows(
+    run: &mut TurekHronRun,
+    probe: &mut SampleProbe,
+    steps: usize,
+    dt: f64,
+) -> Result<Option<String>, String> {
+    let schedule = Schedule {
+        end: steps as f64 * dt,
+        step: dt,
+        min_step: dt,
+        output_times: Vec::new(),
+        checkpoint_every: 0,
+        control: None,
+        // The benchmark's windows are all dt long (the loop's last window is not shortened
+        // to the rounded end time).
+        whole_steps: true,
+        input: String::new(),
+    };
+    match drive(&schedule, run, probe, None) {
+        Ok(_) => Ok(None),
+        Err(e) => {
+            if let Some(io) = probe.io_error.take() {
+                return Err(io);
+            }
+            Ok(Some(
+                run.last_failure
+                    .take()
+                    .or_else(|| probe.failure.take())
+                    .unwrap_or_else(|| e.to_string()),
+            ))
+        }
+    }
+}
+
 /// Result of the steady FSI1 solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SteadyResult {
@@ -657,9 +714,15 @@ pub fn solve_fsi1_with(options: TurekHronOptions) -> Result<SteadyResult, String
         ));
     }
     let mut run = TurekHronRun::new(options)?;
-    let sample = run.step(1.0)?;
+    // The one steady window (its dt = 1 s only labels it).
+    let mut probe = SampleProbe::new(None, true, 1, 1, t0);
+    let failure = run_windows(&mut run, &mut probe, 1, 1.0)?;
     let (fluid_nodes, solid_nodes, _) = run.sizes();
     run.coupler.shutdown();
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let sample = probe.samples[0];
     Ok(SteadyResult {
         sample,
         fluid_nodes,
@@ -766,9 +829,9 @@ pub struct UnsteadySummary {
     pub failure: Option<String>,
 }
 
-/// Run an unsteady case to `options.end_time`, writing `series.csv` (t, u_x(A), u_y(A),
-/// drag, lift, coupling iterations) into `out` as it goes, with a progress line on stderr
-/// every 0.05 s of simulated time (unless `quiet`).
+/// Run an unsteady case to `options.end_time` (round(end/dt) windows of dt) on the one time
+/// loop, writing `series.csv` (t, u_x(A), u_y(A), drag, lift, coupling iterations) into `out`
+/// as it goes, with a progress line on stderr every 0.05 s of simulated time (unless `quiet`).
 pub fn run_unsteady(
     options: TurekHronOptions,
     out: Option<&Path>,
@@ -785,7 +848,7 @@ pub fn run_unsteady(
             run.options.case, run.setup_seconds
         );
     }
-    let mut csv = match out {
+    let csv = match out {
         Some(dir) => {
             std::fs::create_dir_all(dir)
                 .map_err(|e| format!("--out {}: cannot create the folder: {e}", dir.display()))?;
@@ -803,45 +866,10 @@ pub fn run_unsteady(
         None => None,
     };
     let steps = (end / dt).round().max(1.0) as usize;
-    let mut samples = Vec::with_capacity(steps);
     let report_every = ((0.05 / dt).round() as usize).max(1);
-    let mut failure = None;
-    for k in 1..=steps {
-        let s = match run.step(dt) {
-            Ok(s) => s,
-            Err(e) => {
-                failure = Some(e);
-                break;
-            }
-        };
-        if let Some(f) = csv.as_mut() {
-            writeln!(
-                f,
-                "{:.6},{:.8e},{:.8e},{:.8e},{:.8e},{}",
-                s.time, s.displacement_a[0], s.displacement_a[1], s.drag, s.lift, s.iterations
-            )
-            .map_err(|e| e.to_string())?;
-            if k % report_every == 0 {
-                f.flush().map_err(|e| e.to_string())?;
-            }
-        }
-        samples.push(s);
-        if !quiet && k % report_every == 0 {
-            let recent = &samples[samples.len().saturating_sub(report_every)..];
-            let it =
-                recent.iter().map(|s| s.iterations).sum::<usize>() as f64 / recent.len() as f64;
-            eprintln!(
-                "t = {:.3} s ({k}/{steps}): u(A) = ({:+.4e}, {:+.4e}) m, drag {:.3}, lift {:+.3} N/m, {:.1} it/window, {:.0} s",
-                s.time,
-                s.displacement_a[0],
-                s.displacement_a[1],
-                s.drag,
-                s.lift,
-                it,
-                t0.elapsed().as_secs_f64()
-            );
-        }
-    }
+    let mut probe = SampleProbe::new(csv, quiet, steps, report_every, t0);
+    let failure = run_windows(&mut run, &mut probe, steps, dt)?;
+    let samples = probe.samples;
     run.coupler.shutdown();
     let series = |f: &dyn Fn(&TurekHronSample) -> f64| -> Vec<(f64, f64)> {
         samples.iter().map(|s| (s.time, f(s))).collect()

@@ -2,6 +2,7 @@
 //! meshes written to a `.msh` and read back give the same coupled run; order-1 files, particle
 //! nodes of their own, and the bad-file classes (exit code 2 with one line naming the field).
 
+use cases::run::capsule::ParticleStepper;
 use cases::run::runner::CoupledStepper;
 use cases::run::stepper::FsiStepper;
 use cases::scene::{Scene, DEFAULT_SCENE_TOML};

@@ -2,11 +2,13 @@
 //! velocity: its centroid after time t is x0 + U t exactly), so the driver's own rules are
 //! tested without the solvers: output rows at exact output times, retry at dt/2 down to
 //! `time.min_step` then a clear failure, step growing back after a retry, refusal to write a
-//! non-finite value, checkpoint + resume equality.
+//! non-finite value, checkpoint + resume equality. The synthetic stepper is a
+//! `CoupledStepper` (what the loop drives) and a `ParticleStepper` (what the capsule probe reads).
 
 use cases::outputs::files::FolderMode;
+use cases::run::capsule::{run, ParticleStepper};
 use cases::run::runner::{
-    run, CoupledStepper, FailureKind, RunError, RunOptions, WindowFailure, WindowReport,
+    CoupledStepper, FailureKind, RunError, RunOptions, WindowFailure, WindowReport,
 };
 use cases::scene::geometry::initial_outline;
 use cases::scene::Scene;
@@ -52,6 +54,16 @@ impl CoupledStepper for Translating {
             ..Default::default()
         })
     }
+    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
+        Ok(self.t.to_le_bytes().to_vec())
+    }
+    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.t = f64::from_le_bytes(bytes.try_into().map_err(|_| "bad checkpoint")?);
+        Ok(())
+    }
+}
+
+impl ParticleStepper for Translating {
     fn particle_boundary(&self) -> Vec<[f64; 2]> {
         let bad = self.t > self.poison_after;
         self.reference
@@ -70,13 +82,6 @@ impl CoupledStepper for Translating {
     }
     fn mean_velocity(&self) -> [f64; 2] {
         self.velocity
-    }
-    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
-        Ok(self.t.to_le_bytes().to_vec())
-    }
-    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
-        self.t = f64::from_le_bytes(bytes.try_into().map_err(|_| "bad checkpoint")?);
-        Ok(())
     }
 }
 

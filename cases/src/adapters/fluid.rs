@@ -1,65 +1,63 @@
-//! The fluid participant: the fluid-plus-electric solver and the mesh motion of its domain
-//! ([`FluidSide`]), as the coupler's fluid participant ([`SharedFluid`]).
+//! The fluid participant: the fluid-plus-electric solver and the motion of its domain
+//! ([`FluidSide`]), as the coupler's fluid participant ([`SharedFluid`]). The domain motion is
+//! a [`DomainMotion`]: the scene runs' [`MeshMotion`], or the Turek–Hron benchmark's
+//! [`FixedBoundaryMotion`].
 
-use super::{lock, pairs, perr};
+use super::{flat, lock, pairs, perr};
 use coupler::participant::{InterfaceMotion, MeshMoveReport, ParticipantError};
 use coupler::FluidParticipant;
 use fem_kernel::mesh::displaced;
-use fluid_solver::FluidSolver;
-use mesh_mover::MeshMotion;
+use fluid_solver::{FluidSolver, InterfaceForces};
+use mesh_mover::{HarmonicExtension, MeshMotion, MeshVelocityScheme, PositionHistory};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 
-/// The fluid side: solver + mesh motion.
-pub struct FluidSide {
-    pub solver: FluidSolver,
-    pub motion: MeshMotion,
-    /// Reference interface coordinates (m), interface order (= the solid's).
-    pub reference_interface: Vec<[f64; 2]>,
-    moved_this_window: bool,
-    /// The window's step (s), from `begin_window` / `move_mesh`, for `prepare`.
-    window_dt: Option<f64>,
-    pub remeshes: usize,
+/// How the fluid domain follows the interface: [`MeshMotion`] (the scene runs: channel
+/// window, remeshing, quality checks) or [`FixedBoundaryMotion`] (the bare harmonic
+/// extension of the Turek–Hron benchmark).
+pub trait DomainMotion {
+    /// What the motion exports between two windows (inside [`FluidSideState`]).
+    type State: Serialize + serde::de::DeserializeOwned;
+    /// Moves the domain from the accepted state to the interface `displacement` (m, flat, the
+    /// coupler's interface, whose reference coordinates are `reference_interface`) and gives
+    /// `solver` the new node positions and mesh velocity (or, remeshed, the new mesh).
+    fn move_domain(
+        &mut self,
+        solver: &mut FluidSolver,
+        reference_interface: &[[f64; 2]],
+        dt: f64,
+        displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError>;
+    /// The window that moved the domain (by `dt`, s) was accepted.
+    fn accept(&mut self, dt: f64) -> Result<(), ParticipantError>;
+    fn export_state(&self) -> Self::State;
+    fn import_state(&mut self, state: Self::State) -> Result<(), String>;
 }
 
-impl FluidSide {
-    /// A side that has moved nothing yet.
-    pub fn new(
-        solver: FluidSolver,
-        motion: MeshMotion,
-        reference_interface: Vec<[f64; 2]>,
-    ) -> Self {
-        FluidSide {
-            solver,
-            motion,
-            reference_interface,
-            moved_this_window: false,
-            window_dt: None,
-            remeshes: 0,
-        }
-    }
-}
-
-impl FluidSide {
-    /// Moves the mesh; returns (remeshed, fell back: see `MeshUpdate::fallback`).
-    fn move_to(&mut self, dt: f64, displacement: &[f64]) -> Result<(bool, bool), ParticipantError> {
-        let pos = displaced(&self.reference_interface, &pairs(displacement));
+impl DomainMotion for MeshMotion {
+    type State = mesh_mover::MeshMotionState;
+    fn move_domain(
+        &mut self,
+        solver: &mut FluidSolver,
+        reference_interface: &[[f64; 2]],
+        dt: f64,
+        displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError> {
+        let pos = displaced(reference_interface, &pairs(displacement));
         let upd = self
-            .motion
             .update(&pos, dt)
             .map_err(|e| perr(format!("mesh motion: {e}")))?;
         let mut remeshed = false;
         if let Some(rep) = &upd.remeshed {
             let vel = rep
                 .transfer
-                .apply(&self.solver.velocity())
+                .apply(&solver.velocity())
                 .map_err(|e| perr(format!("remesh field transfer: {e}")))?;
             let mut mesh = rep.mesh.clone();
             mesh.nodes.clone_from(&upd.coords);
-            self.solver
+            solver
                 .replace_mesh(mesh, rep.interface_nodes.clone(), &vel, None)
                 .map_err(|e| perr(format!("fluid after remesh: {e}")))?;
-            self.remeshes += 1;
             remeshed = true;
             tracing::info!(
                 time = rep.time,
@@ -69,26 +67,165 @@ impl FluidSide {
                 "fluid remeshed"
             );
         }
-        self.solver
+        solver
             .set_mesh_motion(&upd.coords, &upd.mesh_velocity)
             .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
+        Ok(MeshMoveReport {
+            remeshed,
+            fallback: upd.fallback.is_some(),
+        })
+    }
+    fn accept(&mut self, _dt: f64) -> Result<(), ParticipantError> {
+        self.accept_step()
+            .map_err(|e| perr(format!("mesh motion accept: {e}")))
+    }
+    fn export_state(&self) -> Self::State {
+        MeshMotion::export_state(self)
+    }
+    fn import_state(&mut self, state: Self::State) -> Result<(), String> {
+        MeshMotion::import_state(self, state).map_err(|e| format!("mesh motion: {e}"))
+    }
+}
+
+/// The bare harmonic extension: every outer boundary node fixed, no window, no remeshing
+/// (the Turek–Hron benchmark asks for it). The solver's interface may hold more nodes than
+/// the coupler's (the benchmark's cylinder after the flag): those stay at rest. Mesh velocity
+/// BDF2 of the node positions; none in a steady problem.
+pub struct FixedBoundaryMotion {
+    extension: HarmonicExtension,
+    history: PositionHistory,
+    reference_coords: Vec<[f64; 2]>,
+    steady: bool,
+    /// Node positions of the move in progress (pushed to the history on accept).
+    candidate: Option<Vec<[f64; 2]>>,
+    displacement_buffer: Vec<[f64; 2]>,
+}
+
+impl FixedBoundaryMotion {
+    /// The extension over `mesh` (its reference positions), steady or not.
+    pub fn new(
+        mesh: &fem_kernel::mesh::TriMesh,
+        extension: HarmonicExtension,
+        steady: bool,
+    ) -> Self {
+        FixedBoundaryMotion {
+            extension,
+            history: PositionHistory::new(mesh.nodes.clone()),
+            reference_coords: mesh.nodes.clone(),
+            steady,
+            candidate: None,
+            displacement_buffer: vec![[0.0; 2]; mesh.n_nodes()],
+        }
+    }
+}
+
+impl DomainMotion for FixedBoundaryMotion {
+    type State = PositionHistory;
+    fn move_domain(
+        &mut self,
+        solver: &mut FluidSolver,
+        _reference_interface: &[[f64; 2]],
+        dt: f64,
+        displacement: &[f64],
+    ) -> Result<MeshMoveReport, ParticipantError> {
+        let n_body = solver.interface_nodes().len();
+        let mut d = vec![[0.0; 2]; n_body];
+        for (k, p) in pairs(displacement).into_iter().enumerate() {
+            d[k] = p;
+        }
+        self.extension
+            .extend(&d, &mut self.displacement_buffer)
+            .map_err(|e| perr(format!("mesh motion: {e}")))?;
+        let coords = displaced(&self.reference_coords, &self.displacement_buffer);
+        let mut w = vec![[0.0; 2]; coords.len()];
+        if !self.steady {
+            self.history
+                .velocity(MeshVelocityScheme::Bdf2, &coords, dt, &mut w);
+        }
+        solver
+            .set_mesh_motion(&coords, &w)
+            .map_err(|e| perr(format!("fluid mesh motion: {e}")))?;
+        self.candidate = Some(coords);
+        Ok(MeshMoveReport::default())
+    }
+    fn accept(&mut self, dt: f64) -> Result<(), ParticipantError> {
+        if let Some(c) = self.candidate.take() {
+            if !self.steady {
+                self.history.push(c, dt);
+            }
+        }
+        Ok(())
+    }
+    fn export_state(&self) -> Self::State {
+        self.history.clone()
+    }
+    fn import_state(&mut self, state: Self::State) -> Result<(), String> {
+        self.history = state;
+        self.candidate = None;
+        Ok(())
+    }
+}
+
+/// The fluid side: solver + domain motion.
+pub struct FluidSide<M: DomainMotion = MeshMotion> {
+    pub solver: FluidSolver,
+    pub motion: M,
+    /// Reference interface coordinates (m), the coupler's interface order (= the solid's): the
+    /// first nodes of the solver's interface.
+    pub reference_interface: Vec<[f64; 2]>,
+    /// A steady problem: every flow solve is a steady one (the window's dt only labels it).
+    pub steady: bool,
+    /// Forces of the last flow solve on every interface node of the solver, N/m.
+    pub last_forces: Option<InterfaceForces>,
+    moved_this_window: bool,
+    /// The window's step (s), from `begin_window` / `move_mesh`, for `prepare`.
+    window_dt: Option<f64>,
+    pub remeshes: usize,
+}
+
+impl<M: DomainMotion> FluidSide<M> {
+    /// A side that has moved nothing yet.
+    pub fn new(solver: FluidSolver, motion: M, reference_interface: Vec<[f64; 2]>) -> Self {
+        FluidSide {
+            solver,
+            motion,
+            reference_interface,
+            steady: false,
+            last_forces: None,
+            moved_this_window: false,
+            window_dt: None,
+            remeshes: 0,
+        }
+    }
+
+    /// Moves the mesh; returns (remeshed, fell back: see `MeshUpdate::fallback`).
+    fn move_to(&mut self, dt: f64, displacement: &[f64]) -> Result<(bool, bool), ParticipantError> {
+        let rep = self.motion.move_domain(
+            &mut self.solver,
+            &self.reference_interface,
+            dt,
+            displacement,
+        )?;
+        if rep.remeshed {
+            self.remeshes += 1;
+        }
         self.moved_this_window = true;
         self.window_dt = Some(dt);
-        Ok((remeshed, upd.fallback.is_some()))
+        Ok((rep.remeshed, rep.fallback))
     }
 }
 
 /// What a [`FluidSide`] exports between two windows (checkpoints, and a fluid served in
 /// another process, `docs/protocol.md`).
 #[derive(Serialize, Deserialize)]
-pub struct FluidSideState {
+pub struct FluidSideState<S = mesh_mover::MeshMotionState> {
     pub fluid: fluid_solver::FluidState,
-    pub motion: mesh_mover::MeshMotionState,
+    pub motion: S,
     /// Remeshes so far.
     pub remeshes: usize,
 }
 
-impl FluidSide {
+impl<M: DomainMotion> FluidSide<M> {
     /// The state between two windows as bytes (bincode 2 of [`FluidSideState`]).
     pub fn export_bytes(&self) -> Result<Vec<u8>, String> {
         let st = FluidSideState {
@@ -101,12 +238,10 @@ impl FluidSide {
 
     /// Continues from bytes of [`FluidSide::export_bytes`] of a side built from the same scene.
     pub fn import_bytes(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let (st, _): (FluidSideState, usize) =
+        let (st, _): (FluidSideState<M::State>, usize) =
             bincode::serde::decode_from_slice(bytes, bincode::config::standard())
                 .map_err(|e| format!("fluid state: {e}"))?;
-        self.motion
-            .import_state(st.motion)
-            .map_err(|e| format!("mesh motion: {e}"))?;
+        self.motion.import_state(st.motion)?;
         self.solver
             .import_state(st.fluid)
             .map_err(|e| format!("fluid: {e}"))?;
@@ -117,9 +252,9 @@ impl FluidSide {
 }
 
 /// Adapter: [`FluidSide`] as the coupler's fluid participant.
-pub struct SharedFluid(pub Arc<Mutex<FluidSide>>);
+pub struct SharedFluid<M: DomainMotion = MeshMotion>(pub Arc<Mutex<FluidSide<M>>>);
 
-impl FluidParticipant for SharedFluid {
+impl<M: DomainMotion + Send> FluidParticipant for SharedFluid<M> {
     fn interface_len(&self) -> usize {
         2 * lock(&self.0).reference_interface.len()
     }
@@ -130,8 +265,8 @@ impl FluidParticipant for SharedFluid {
         Ok(())
     }
     fn restore(&mut self) -> Result<(), ParticipantError> {
-        // The solver's history moves only on accept; MeshMotion::update restarts from the
-        // accepted state at every call. Nothing to undo.
+        // The solver's history moves only on accept; every domain motion restarts from the
+        // accepted state at every move. Nothing to undo.
         Ok(())
     }
     fn move_mesh(
@@ -158,26 +293,34 @@ impl FluidParticipant for SharedFluid {
         motion: &InterfaceMotion,
     ) -> Result<Vec<f64>, ParticipantError> {
         let mut s = lock(&self.0);
-        let v = pairs(&motion.velocity);
-        let f = s
-            .solver
-            .solve_flow(dt, &v)
-            .map_err(|e| perr(format!("flow: {e}")))?;
-        let out = f.total_flat();
+        // The solver's interface nodes past the coupler's (none in a scene run) are at rest.
+        let n_solver = s.solver.interface_nodes().len();
+        let f = if s.steady {
+            s.solver
+                .solve_steady(&vec![[0.0; 2]; n_solver])
+                .map_err(|e| perr(format!("steady flow: {e}")))?
+        } else {
+            let mut v = pairs(&motion.velocity);
+            v.resize(n_solver, [0.0; 2]);
+            s.solver
+                .solve_flow(dt, &v)
+                .map_err(|e| perr(format!("flow: {e}")))?
+        };
+        let out = flat(&f.total()[..s.reference_interface.len()]);
         if let Some(k) = out.iter().position(|x| !x.is_finite()) {
             return Err(perr(format!(
                 "fluid interface force component {k} is not finite"
             )));
         }
+        s.last_forces = Some(f);
         Ok(out)
     }
     fn accept_window(&mut self) -> Result<(), ParticipantError> {
         let mut s = lock(&self.0);
         s.solver.accept_step();
         if s.moved_this_window {
-            s.motion
-                .accept_step()
-                .map_err(|e| perr(format!("mesh motion accept: {e}")))?;
+            let dt = s.window_dt.unwrap_or(0.0);
+            s.motion.accept(dt)?;
         }
         Ok(())
     }

@@ -176,6 +176,7 @@ impl PictureCost {
 /// and flow pictures once per `output.flow_field_times` entry, and the end-of-run pictures
 /// with as many outlines and series rows as the full run has.
 pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<PictureCost, String> {
+    use crate::run::capsule::ParticleStepper;
     use crate::run::runner::CoupledStepper;
     let t0 = Instant::now();
     let mut st = crate::run::stepper::FsiStepper::new(scene)?;
@@ -212,7 +213,7 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
     let t1 = Instant::now();
     if scene.output.pictures {
         for &tf in &scene.output.flow_field_times {
-            crate::run::runner::draw_flow_pictures(&mut st, scene, tf, c, &dir)?;
+            crate::run::capsule::draw_flow_pictures(&mut st, scene, tf, c, &dir)?;
         }
     }
     let flow_s = t1.elapsed().as_secs_f64();
@@ -227,7 +228,7 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
             points: b.iter().map(|p| [p[0] + 1e-7 * k as f64, p[1]]).collect(),
         })
         .collect();
-    let mut series = crate::outputs::files::CsvTable::new(&crate::run::runner::SERIES_HEADER);
+    let mut series = crate::outputs::files::CsvTable::new(&crate::run::capsule::SERIES_HEADER);
     let v = st.mean_velocity();
     for (k, to) in crate::run::runner::output_times(scene)
         .into_iter()
@@ -249,7 +250,7 @@ pub fn picture_cost(name: &str, scene: &Scene, windows: usize) -> Result<Picture
     }
     let t2 = Instant::now();
     if scene.output.pictures {
-        crate::run::runner::draw_run_pictures(scene, &outlines, &series, &dir)?;
+        crate::run::capsule::draw_run_pictures(scene, &outlines, &series, &dir)?;
     }
     let final_s = t2.elapsed().as_secs_f64();
     st.built.coupler.shutdown();

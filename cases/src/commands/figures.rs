@@ -336,7 +336,7 @@ fn draw(
         .map(|((m, sc), _)| (m.clone(), sc.clone(), last_row(&out.join(m))))
         .collect();
     let col = |r: &[f64], name: &str| -> Option<f64> {
-        crate::run::runner::SERIES_HEADER
+        crate::run::capsule::SERIES_HEADER
             .iter()
             .position(|c| *c == name)
             .and_then(|j| r.get(j).copied())

@@ -18,8 +18,9 @@ use crate::commands::batch::{EngineOptions, Kind, Manifest, StudyInfo};
 use crate::commands::members::MemberStatus;
 use crate::error::CommandError;
 use crate::outputs::files::{read_csv, CsvTable, FolderMode};
+use crate::run::capsule::{self, FrameFiles, ParticleStepper};
 use crate::run::runner::{
-    self, CoupledStepper, FrameFiles, RunOptions, RunSummary, WindowFailure, WindowReport,
+    self, CoupledStepper, RunOptions, RunSummary, WindowFailure, WindowReport,
 };
 use crate::run::stepper::FsiStepper;
 use crate::scene::Scene;
@@ -179,17 +180,20 @@ impl CoupledStepper for WatchedStepper {
             }
         }
     }
-    fn particle_boundary(&self) -> Vec<[f64; 2]> {
-        self.inner.particle_boundary()
-    }
-    fn mean_velocity(&self) -> [f64; 2] {
-        self.inner.mean_velocity()
-    }
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         self.inner.save_checkpoint()
     }
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
         self.inner.load_checkpoint(bytes)
+    }
+}
+
+impl ParticleStepper for WatchedStepper {
+    fn particle_boundary(&self) -> Vec<[f64; 2]> {
+        self.inner.particle_boundary()
+    }
+    fn mean_velocity(&self) -> [f64; 2] {
+        self.inner.mean_velocity()
     }
     fn write_frame(&self, dir: &Path, index: usize) -> Result<FrameFiles, String> {
         self.inner.write_frame(dir, index)
@@ -268,7 +272,7 @@ pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result
         quiet: true,
         stop_after_checkpoints: None,
     };
-    let summary = runner::run(scene, &mut stepper, &opts).map_err(|e| match e {
+    let summary = capsule::run(scene, &mut stepper, &opts).map_err(|e| match e {
         runner::RunError::Input(m) | runner::RunError::Failed(m) => m,
         runner::RunError::Interrupted => "interrupted".into(),
         runner::RunError::Signalled(m) => m,

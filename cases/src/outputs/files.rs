@@ -363,7 +363,7 @@ mod tests {
     /// Every column of series.csv and coupling.csv has a unit.
     #[test]
     fn run_tables_have_units_for_every_column() {
-        let t = crate::run::runner::csv_headers();
+        let t = crate::run::capsule::csv_headers();
         for (file, cols) in t {
             for c in cols {
                 assert!(

@@ -15,24 +15,12 @@
 pub const MAGIC: &[u8; 8] = b"EKFSICKP";
 /// Bumped whenever the payload changes shape. 2: header added (the stepper part was the list
 /// of window attempts to replay); 3: the participants' exported states instead of the replayed
-/// window list (restart without replay).
-pub const FORMAT_VERSION: u32 = 3;
+/// window list (restart without replay); 4: the runner's state split into the time loop's and
+/// the probe's (`run/runner.rs`, `run/capsule.rs`).
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 20;
 
-/// FNV-1a 64 of `text` (stable across platforms and Rust versions, unlike `DefaultHasher`).
-pub fn fnv1a64(text: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in text {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// Hash of a resolved scene (its TOML as `Scene::to_toml` writes it).
-pub fn scene_hash(scene_toml: &str) -> u64 {
-    fnv1a64(scene_toml.as_bytes())
-}
+pub use crate::scene::{fnv1a64, scene_hash};
 
 /// Header + payload.
 pub fn encode(scene_toml: &str, payload: &[u8]) -> Vec<u8> {

@@ -1,30 +1,34 @@
-//! The time-window driver of the scene runs (`ekfsi run`, the members of sweeps, figures and
-//! studies, the bench): any [`CoupledStepper`].
+//! The one time loop of every coupled run: the scene runs (`ekfsi run`, the members of sweeps,
+//! figures and studies, the bench) and the Turek–Hron benchmark (`ekfsi benchmark`).
 //!
-//! [`run`] steps a [`CoupledStepper`] (the coupled fluid + solid + mesh system, or any other
-//! participant set that advances one time window at a time) from the scene's start to its end:
+//! [`drive`] steps a [`CoupledStepper`] (anything that advances one time window at a time and
+//! can save and restore its state) through a [`Schedule`], and shows it to a [`Probe`] at the
+//! start and after every accepted window. The loop knows nothing of what is simulated: what a
+//! run records (a capsule's series.csv, outlines, frames and pictures in `run/capsule.rs`; the
+//! Turek–Hron point-A displacement, drag and lift in `turek_hron.rs`) is its probe's.
 //!
 //! ```text
 //! for each window [t, t + dt]:
-//!     stepper.step_window(t, dt)   ── failure ─► retry at dt/2 (down to time.min_step), else stop with a report
-//!                                  ── rejected by time.tolerance ─► redo with the controller's dt
+//!     stepper.step_window(t, dt)   ── failure ─► retry at dt/2 (down to the schedule's min_step), else stop with a report
+//!                                  ── rejected by the time-error control ─► redo with the controller's dt
 //!     coupling.csv row             (iterations, residual, QN columns, retries, rejections,
 //!                                   time error, fallbacks, stage times)
-//!     at output times: series.csv row (t, xc, yc, up, vp, theta_deg, bend, stretch_D, iters, residual),
-//!                      outlines at output.outline_times, stepper frames (VTU) and flow pictures
-//!     every time.checkpoint_every windows: checkpoint.bin (runner state + stepper state), atomically
+//!     probe.observe(stepper, t)    (at the schedule's output times: output = true)
+//!     every checkpoint_every windows: checkpoint.bin (loop state + probe state + stepper state), atomically
 //! ```
 //!
-//! With a fixed step (no `time.tolerance`) the step grows back by ×2 per successful window up
-//! to `time.step` after a failed window; with `time.tolerance` the coupler's step-size
+//! With a run folder ([`RunOptions`]) the loop also checks and prepares the folder, writes the
+//! resolved input, `ekfsi.log`, `coupling.csv` and the checkpoints, and resumes from them; without
+//! one (the benchmark) it writes nothing and its probe writes what it wants.
+//!
+//! With a fixed step (no time-error control) the step grows back by ×2 per successful window up
+//! to the schedule's step after a failed window; with the control the coupler's step-size
 //! controller proposes every next dt within `[time.min_step, time.max_step]`.
 //! Nothing non-finite is written: a non-finite metric stops the run with a message.
 
 use crate::outputs::files::{
     atomic_write, CsvTable, FolderMode, CHECKPOINT_FILE, RESOLVED_SCENE_FILE,
 };
-use crate::outputs::plots::LabelledOutline;
-use crate::outputs::shape::{self, Landmarks};
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -60,13 +64,6 @@ pub struct WindowFailure {
     pub kind: FailureKind,
 }
 
-/// Files a stepper wrote for one output frame (for the PVD index).
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct FrameFiles {
-    /// (collection name e.g. "fluid", file name relative to the run folder).
-    pub files: Vec<(String, String)>,
-}
-
 /// A coupled system that advances one time window at a time.
 ///
 /// Contract: `step_window` either advances the state to `t + dt` and returns a report, or
@@ -74,49 +71,82 @@ pub struct FrameFiles {
 pub trait CoupledStepper {
     /// Advances one window.
     fn step_window(&mut self, t: f64, dt: f64) -> Result<WindowReport, WindowFailure>;
-    /// Current particle boundary (m), counter-clockwise, the same nodes in the same order at
-    /// every call.
-    fn particle_boundary(&self) -> Vec<[f64; 2]>;
-    /// Seed eq. 13 mean particle velocity (area average of ∂w/∂t), m/s.
-    fn mean_velocity(&self) -> [f64; 2];
     /// The whole state (solvers, coupler history) for a checkpoint.
     fn save_checkpoint(&self) -> Result<Vec<u8>, String>;
     /// Restores a state written by `save_checkpoint`.
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String>;
-    /// Writes output frame `index` (VTU files) into `dir`; default: none.
-    fn write_frame(&self, _dir: &Path, _index: usize) -> Result<FrameFiles, String> {
-        Ok(FrameFiles { files: Vec::new() })
+}
+
+/// What the loop shows a [`Probe`]: the start of a fresh run (`report` = None) or an accepted
+/// window.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// Time (s) the stepper is at.
+    pub t: f64,
+    /// Accepted windows so far.
+    pub window: usize,
+    /// The accepted window's report (None at the start of a fresh run).
+    pub report: Option<&'a WindowReport>,
+    /// `t` is the schedule's next output time.
+    pub output: bool,
+}
+
+/// What a run records of its stepper: the observables (rows at output times, frames,
+/// pictures) and the files written at the end. Its state goes into the checkpoint with the
+/// loop's and the stepper's.
+pub trait Probe<S: ?Sized> {
+    /// At the start of a fresh run and after every accepted window (see [`Observation`]).
+    /// An error stops the run (nothing non-finite is written).
+    fn observe(&mut self, stepper: &mut S, at: &Observation<'_>) -> Result<(), RunError>;
+    /// The probe's state for a checkpoint.
+    fn save(&self) -> Result<Vec<u8>, String>;
+    /// Restores a state written by `save`.
+    fn load(&mut self, bytes: &[u8]) -> Result<(), String>;
+    /// After a checkpoint was written (e.g. the partial tables, useful while running).
+    fn checkpointed(&self) -> Result<(), RunError> {
+        Ok(())
     }
-    /// Fluid velocity (m/s) at a point of the current fluid domain, for flow pictures.
-    fn fluid_velocity_at(&mut self, _x: [f64; 2]) -> Option<[f64; 2]> {
-        None
+    /// The run ends (finished, failed or stopped): the probe's final files.
+    fn finish(&self) -> Result<(), RunError> {
+        Ok(())
     }
-    /// Draws the flow picture (uₓ map with streamlines, seed fig. 9 style) over `window` (m)
-    /// into `path`; `Ok(false)` when there is no fluid velocity. The default samples
-    /// [`CoupledStepper::fluid_velocity_at`] at every pixel; a stepper holding a mesh field
-    /// should rasterise it instead (`plots::flow_field_picture_nodal`), at a fraction of the
-    /// cost.
-    fn flow_picture(&mut self, path: &Path, title: &str, window: [f64; 4]) -> Result<bool, String> {
-        let c = [0.5 * (window[0] + window[1]), 0.5 * (window[2] + window[3])];
-        let probe = [window[0], c[1]];
-        if self.fluid_velocity_at(probe).is_none() {
-            return Ok(false);
+}
+
+/// When a run's windows end and what the loop may do with the step.
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    /// End time (s).
+    pub end: f64,
+    /// The step (s): the first window's, and the fixed step grows back to it after a retry.
+    pub step: f64,
+    /// A failed window is retried at dt/2 down to this step (s).
+    pub min_step: f64,
+    /// Output times (s), ascending: every window that reaches one ends on it exactly.
+    pub output_times: Vec<f64>,
+    /// A checkpoint every this many windows (0: none; only with a run folder).
+    pub checkpoint_every: usize,
+    /// The time-error control (None: fixed step).
+    pub control: Option<coupler::TimeErrorControl>,
+    /// Every window exactly `step` long (a benchmark's windows), the end reached by whole
+    /// windows up to rounding; otherwise windows end on the output times and the end exactly.
+    pub whole_steps: bool,
+    /// The resolved input (TOML): written to the run folder, hashed into the checkpoint header.
+    pub input: String,
+}
+
+impl Schedule {
+    /// A scene's schedule: `time.*` and the resolved scene.
+    pub fn of_scene(scene: &Scene) -> Self {
+        Schedule {
+            end: scene.time.end,
+            step: scene.time.step,
+            min_step: scene.time.min_step(),
+            output_times: output_times(scene),
+            checkpoint_every: scene.time.checkpoint_every,
+            control: crate::system::config::time_error_control(scene),
+            whole_steps: false,
+            input: scene.to_toml(),
         }
-        let boundary = self.particle_boundary();
-        let cell = std::cell::RefCell::new(self);
-        let vel = |x: [f64; 2]| cell.borrow_mut().fluid_velocity_at(x);
-        crate::outputs::plots::flow_field_picture(path, title, window, &vel, &boundary)?;
-        Ok(true)
-    }
-    /// Draws the electric field picture (|E| map with DEP traction arrows, seed fig. 5b
-    /// style) over `window` (m) into `path`; `Ok(false)` when there is no field.
-    fn electric_picture(
-        &mut self,
-        _path: &Path,
-        _title: &str,
-        _window: [f64; 4],
-    ) -> Result<bool, String> {
-        Ok(false)
     }
 }
 
@@ -132,9 +162,9 @@ pub struct RunOptions {
     pub stop_after_checkpoints: Option<usize>,
 }
 
-/// The runner's own state, checkpointed with the stepper's.
+/// The loop's own state, checkpointed with the probe's and the stepper's.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RunnerState {
+pub struct LoopState {
     /// Windows rejected by the time-error control so far.
     pub rejections: usize,
     /// Failed attempts of the window in progress retried at dt/2 (written with its row).
@@ -147,16 +177,8 @@ pub struct RunnerState {
     pub window: usize,
     pub dt: f64,
     pub next_output: usize,
-    pub frame: usize,
     pub checkpoints_written: usize,
-    pub prev_theta: Option<f64>,
-    pub series: CsvTable,
     pub coupling: CsvTable,
-    pub outlines: Vec<LabelledOutline>,
-    pub outline_times_done: Vec<bool>,
-    pub flow_times_done: Vec<bool>,
-    pub frames: Vec<(f64, FrameFiles)>,
-    pub landmarks: Landmarks,
     pub failures: usize,
     /// Wall seconds the earlier processes of this run spent up to this state (0 for a fresh
     /// run; a checkpoint stores their total so a resumed run can report it).
@@ -166,8 +188,10 @@ pub struct RunnerState {
 /// The payload of `checkpoint.bin` (behind the header of `checkpoint.rs`).
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
-    scene_toml: String,
-    runner: RunnerState,
+    /// The resolved input ([`Schedule::input`]).
+    input: String,
+    runner: LoopState,
+    probe: Vec<u8>,
     stepper: Vec<u8>,
 }
 
@@ -226,26 +250,13 @@ impl From<RunError> for crate::error::CommandError {
     }
 }
 
-pub const SERIES_HEADER: [&str; 10] = [
-    "t",
-    "xc",
-    "yc",
-    "up",
-    "vp",
-    "theta_deg",
-    "bend",
-    "stretch_D",
-    "iters",
-    "residual",
-];
-
 /// `coupling.csv` columns: one row per accepted window. `residual` is the final relative
 /// displacement residual, or the absolute one (m) where `residual_absolute` is 1 (zero
 /// reference, e.g. a body at rest); `retries` / `rejections` count the failed / error-rejected
 /// attempts of this window before it was accepted; `time_error` is the relative local error
 /// estimate (empty before the window has enough history, or without `time.tolerance`); the
 /// `<stage>_s` columns are wall seconds per coupler stage.
-fn coupling_header() -> Vec<String> {
+pub fn coupling_header() -> Vec<String> {
     let mut h: Vec<String> = [
         "window",
         "t",
@@ -282,17 +293,6 @@ fn coupling_table() -> CsvTable {
     CsvTable::new(&refs)
 }
 
-/// Headers of the run tables (file, column names), for the unit table's test.
-pub fn csv_headers() -> Vec<(&'static str, Vec<String>)> {
-    vec![
-        (
-            "series.csv",
-            SERIES_HEADER.iter().map(|s| s.to_string()).collect(),
-        ),
-        ("coupling.csv", coupling_header()),
-    ]
-}
-
 /// Output times: 0, Δ, 2Δ, … up to `end` (end included).
 pub fn output_times(scene: &Scene) -> Vec<f64> {
     let dt_out = scene.time.output_interval();
@@ -305,87 +305,98 @@ pub fn output_times(scene: &Scene) -> Vec<f64> {
     v
 }
 
-/// Runs `stepper` through the scene's time windows, writing every output into `opts.out`.
-pub fn run(
-    scene: &Scene,
-    stepper: &mut dyn CoupledStepper,
-    opts: &RunOptions,
+/// Runs `stepper` through `schedule`, showing it to `probe`; with `folder`, the run folder's
+/// files (see the module docs) go there.
+pub fn drive<S: CoupledStepper + ?Sized, P: Probe<S> + ?Sized>(
+    schedule: &Schedule,
+    stepper: &mut S,
+    probe: &mut P,
+    folder: Option<&RunOptions>,
 ) -> Result<RunSummary, RunError> {
-    crate::outputs::files::check_folder(&opts.out, opts.mode).map_err(RunError::Input)?;
-    let dir = opts.out.clone();
-    let scene_toml = scene.to_toml();
-    let times = output_times(scene);
+    if let Some(o) = folder {
+        crate::outputs::files::check_folder(&o.out, o.mode).map_err(RunError::Input)?;
+    }
+    let dir: Option<&Path> = folder.map(|o| o.out.as_path());
+    let resume = folder.is_some_and(|o| o.mode == FolderMode::Resume);
+    let scene_toml = &schedule.input;
+    let times = &schedule.output_times;
 
-    let mut state = if opts.mode == FolderMode::Resume {
-        let ck = read_checkpoint(&dir, &scene_toml)?;
-        stepper
-            .load_checkpoint(&ck.stepper)
-            .map_err(|e| RunError::Input(format!("--resume: {e}")))?;
-        tracing::info!(
-            t = ck.runner.t,
-            window = ck.runner.window,
-            "resumed from checkpoint"
-        );
-        attach_log(&dir, true);
-        ck.runner
-    } else {
-        crate::outputs::files::prepare_folder(&dir, opts.mode).map_err(RunError::Input)?;
-        attach_log(&dir, false);
-        atomic_write(&dir.join(RESOLVED_SCENE_FILE), scene_toml.as_bytes())
-            .map_err(RunError::Failed)?;
-        let b0 = stepper.particle_boundary();
-        RunnerState {
-            t: 0.0,
-            window: 0,
-            dt: scene.time.step,
-            next_output: 0,
-            frame: 0,
-            checkpoints_written: 0,
-            prev_theta: Some(scene.particle.angle_deg),
-            series: CsvTable::new(&SERIES_HEADER),
-            coupling: coupling_table(),
-            outlines: Vec::new(),
-            outline_times_done: vec![false; scene.output.outline_times.len()],
-            flow_times_done: vec![false; scene.output.flow_field_times.len()],
-            frames: Vec::new(),
-            landmarks: Landmarks::from_reference(&b0, scene.particle.angle_deg),
-            failures: 0,
-            rejections: 0,
-            pending_retries: 0,
-            pending_rejections: 0,
-            mesh_fallbacks: 0,
-            wall_seconds_before: 0.0,
+    let mut state = match dir {
+        Some(dir) if resume => {
+            let ck = read_checkpoint(dir, scene_toml)?;
+            stepper
+                .load_checkpoint(&ck.stepper)
+                .map_err(|e| RunError::Input(format!("--resume: {e}")))?;
+            probe
+                .load(&ck.probe)
+                .map_err(|e| RunError::Input(format!("--resume: {e}")))?;
+            tracing::info!(
+                t = ck.runner.t,
+                window = ck.runner.window,
+                "resumed from checkpoint"
+            );
+            attach_log(dir, true);
+            ck.runner
+        }
+        _ => {
+            if let Some(o) = folder {
+                crate::outputs::files::prepare_folder(&o.out, o.mode).map_err(RunError::Input)?;
+                attach_log(&o.out, false);
+                atomic_write(&o.out.join(RESOLVED_SCENE_FILE), scene_toml.as_bytes())
+                    .map_err(RunError::Failed)?;
+            }
+            LoopState {
+                t: 0.0,
+                window: 0,
+                dt: schedule.step,
+                next_output: 0,
+                checkpoints_written: 0,
+                coupling: coupling_table(),
+                failures: 0,
+                rejections: 0,
+                pending_retries: 0,
+                pending_rejections: 0,
+                mesh_fallbacks: 0,
+                wall_seconds_before: 0.0,
+            }
         }
     };
-    let resumed = (opts.mode == FolderMode::Resume).then_some((state.t, state.wall_seconds_before));
+    let resumed = resume.then_some((state.t, state.wall_seconds_before));
 
-    let bar = progress_bar(opts.quiet);
-    let end = scene.time.end;
-    let tol_t = 1e-9 * scene.time.step;
+    let bar = progress_bar(folder.is_none_or(|o| o.quiet));
+    let end = schedule.end;
+    let tol_t = 1e-9 * schedule.step;
 
-    // Output at t = 0 (fresh runs).
+    // The start of a fresh run (an output when the first output time is 0).
     if state.next_output == 0 && state.t == 0.0 {
-        write_output_row(scene, stepper, &mut state, &dir, 0, 0.0)?;
-        state.next_output = 1;
+        let output = times.first() == Some(&0.0);
+        probe.observe(
+            stepper,
+            &Observation {
+                t: 0.0,
+                window: 0,
+                report: None,
+                output,
+            },
+        )?;
+        if output {
+            state.next_output = 1;
+        }
     }
 
     let mut windows_this_run = 0usize;
     let failures_at_start = state.failures;
-    let control = crate::system::config::time_error_control(scene);
+    let control = &schedule.control;
     while state.t < end - tol_t {
         if crate::run::interrupt::requested() {
             bar.abandon();
-            return Err(stop_on_signal(
-                scene,
-                &scene_toml,
-                stepper,
-                &mut state,
-                &dir,
-            ));
+            return Err(stop_on_signal(scene_toml, stepper, probe, &mut state, dir));
         }
         let target = times.get(state.next_output).copied().unwrap_or(end);
         let mut dt = state.dt.min(target - state.t);
-        if target - state.t - dt < 1e-6 * scene.time.step {
+        if schedule.whole_steps {
+            dt = state.dt;
+        } else if target - state.t - dt < 1e-6 * schedule.step {
             dt = target - state.t;
         } else if control.is_some() && target - state.t < 2.0 * dt {
             // Error control: reach the output time in two equal windows rather than a full
@@ -409,8 +420,16 @@ pub fn run(
             Err(f) => {
                 if f.kind == FailureKind::PeerLost {
                     tracing::error!(t = state.t, reason = %f.reason, "participant process lost");
-                    write_checkpoint(&scene_toml, stepper, &mut state, &dir)?;
-                    finish_outputs(scene, &state, &dir)?;
+                    let Some(dir) = dir else {
+                        finish_outputs::<S, P>(probe, &state, None)?;
+                        bar.abandon();
+                        return Err(RunError::Failed(format!(
+                            "{} at t = {:.6e} s (window {})",
+                            f.reason, state.t, state.window
+                        )));
+                    };
+                    write_checkpoint(scene_toml, stepper, probe, &mut state, dir)?;
+                    finish_outputs::<S, P>(probe, &state, Some(dir))?;
                     bar.abandon();
                     return Err(RunError::Failed(format!(
                         "{}; the checkpoint of t = {:.6e} s (window {}) and the outputs so far are in '{}': continue with --resume (with the participant served again, or in this process)",
@@ -428,7 +447,7 @@ pub fn run(
                         state.pending_rejections += 1;
                         Some(retry_dt)
                     }
-                    FailureKind::RetrySmaller if half >= scene.time.min_step() * (1.0 - 1e-12) => {
+                    FailureKind::RetrySmaller if half >= schedule.min_step * (1.0 - 1e-12) => {
                         state.failures += 1;
                         state.pending_retries += 1;
                         Some(half)
@@ -445,17 +464,23 @@ pub fn run(
                     }
                     continue;
                 }
-                finish_outputs(scene, &state, &dir)?;
+                finish_outputs::<S, P>(probe, &state, dir)?;
                 bar.abandon();
+                let outputs = match dir {
+                    Some(d) => format!(
+                        ". Outputs up to t = {:.6e} s are in '{}'",
+                        state.t,
+                        d.display()
+                    ),
+                    None => String::new(),
+                };
                 return Err(RunError::Failed(format!(
-                    "window at t = {:.6e} s failed at dt = {:.3e} s: {}; {} (time.min_step = {:.3e} s). Outputs up to t = {:.6e} s are in '{}'",
+                    "window at t = {:.6e} s failed at dt = {:.3e} s: {}; {} (time.min_step = {:.3e} s){outputs}",
                     state.t,
                     dt,
                     f.reason,
                     if f.kind == FailureKind::Fatal { "a smaller step would not help" } else { "the step cannot be halved further" },
-                    scene.time.min_step(),
-                    state.t,
-                    dir.display()
+                    schedule.min_step,
                 )));
             }
         };
@@ -496,15 +521,17 @@ pub fn run(
             .push(row)
             .map_err(|e| RunError::Failed(format!("coupling.csv at t = {:.6e} s: {e}", state.t)))?;
 
-        if (state.t - target).abs() <= tol_t {
-            write_output_row(
-                scene,
-                stepper,
-                &mut state,
-                &dir,
-                report.iterations,
-                residual,
-            )?;
+        let output = (state.t - target).abs() <= tol_t;
+        probe.observe(
+            stepper,
+            &Observation {
+                t: state.t,
+                window: state.window,
+                report: Some(&report),
+                output,
+            },
+        )?;
+        if output {
             state.next_output += 1;
         }
         state.dt = match (&control, report.suggested_dt) {
@@ -515,7 +542,7 @@ pub fn run(
             }
             (Some(_), Some(next)) => next,
             // Fixed step: grow back by ×2 after a retry.
-            _ => (state.dt * 2.0).min(scene.time.step),
+            _ => (state.dt * 2.0).min(schedule.step),
         };
         bar.set_position((1000.0 * state.t / end).round() as u64);
         bar.set_message(format!(
@@ -536,19 +563,22 @@ pub fn run(
             "window done"
         );
 
-        let ce = scene.time.checkpoint_every;
-        if ce > 0 && state.window % ce == 0 && state.t < end - tol_t {
-            write_checkpoint(&scene_toml, stepper, &mut state, &dir)?;
-            if opts.stop_after_checkpoints == Some(state.checkpoints_written) {
+        let ce = schedule.checkpoint_every;
+        if let Some(dir) = dir.filter(|_| ce > 0 && state.window % ce == 0 && state.t < end - tol_t)
+        {
+            write_checkpoint(scene_toml, stepper, probe, &mut state, dir)?;
+            if folder.and_then(|o| o.stop_after_checkpoints) == Some(state.checkpoints_written) {
                 bar.abandon();
                 return Err(RunError::Interrupted);
             }
         }
     }
     bar.finish_and_clear();
-    finish_outputs(scene, &state, &dir)?;
-    // A finished run keeps no checkpoint (a --resume of a finished run has nothing to do).
-    let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
+    finish_outputs::<S, P>(probe, &state, dir)?;
+    if let Some(dir) = dir {
+        // A finished run keeps no checkpoint (a --resume of a finished run has nothing to do).
+        let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
+    }
     let iters_all = state.coupling.column("iterations").unwrap_or_default();
     let mean_iterations = if iters_all.is_empty() {
         0.0
@@ -564,7 +594,7 @@ pub fn run(
         retried_windows: state.failures,
         rejected_windows: state.rejections,
         mesh_fallbacks: state.mesh_fallbacks,
-        out: dir,
+        out: dir.map(Path::to_path_buf).unwrap_or_default(),
     })
 }
 
@@ -583,31 +613,31 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
     bar
 }
 
-fn write_checkpoint(
-    scene_toml: &str,
-    stepper: &dyn CoupledStepper,
-    state: &mut RunnerState,
+fn write_checkpoint<S: CoupledStepper + ?Sized, P: Probe<S> + ?Sized>(
+    input: &str,
+    stepper: &S,
+    probe: &P,
+    state: &mut LoopState,
     dir: &Path,
 ) -> Result<(), RunError> {
     state.checkpoints_written += 1;
     let mut runner = state.clone();
     runner.wall_seconds_before += crate::process_seconds();
     let ck = Checkpoint {
-        scene_toml: scene_toml.to_string(),
+        input: input.to_string(),
         runner,
+        probe: probe
+            .save()
+            .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?,
         stepper: stepper
             .save_checkpoint()
             .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?,
     };
     let bytes = bincode::serde::encode_to_vec(&ck, bincode::config::standard())
         .map_err(|e| RunError::Failed(format!("checkpoint: {e}")))?;
-    let bytes = crate::run::checkpoint::encode(scene_toml, &bytes);
+    let bytes = crate::run::checkpoint::encode(input, &bytes);
     atomic_write(&dir.join(CHECKPOINT_FILE), &bytes).map_err(RunError::Failed)?;
-    // The partial series is useful while running.
-    state
-        .series
-        .write(&dir.join("series.csv"))
-        .map_err(RunError::Failed)?;
+    probe.checkpointed()?;
     tracing::info!(
         t = state.t,
         window = state.window,
@@ -617,255 +647,20 @@ fn write_checkpoint(
     Ok(())
 }
 
-fn write_output_row(
-    scene: &Scene,
-    stepper: &mut dyn CoupledStepper,
-    state: &mut RunnerState,
-    dir: &Path,
-    iters: usize,
-    residual: f64,
+/// The end of a run (finished, failed or stopped): `coupling.csv` into the run folder, then
+/// the probe's files.
+fn finish_outputs<S: ?Sized, P: Probe<S> + ?Sized>(
+    probe: &P,
+    state: &LoopState,
+    dir: Option<&Path>,
 ) -> Result<(), RunError> {
-    let b = stepper.particle_boundary();
-    let m = shape::metrics(
-        &b,
-        &state.landmarks,
-        scene.particle_length(),
-        state.prev_theta,
-    );
-    state.prev_theta = Some(m.theta_deg);
-    let v = stepper.mean_velocity();
-    let row = vec![
-        state.t,
-        m.centroid[0],
-        m.centroid[1],
-        v[0],
-        v[1],
-        m.theta_deg,
-        m.bend,
-        m.stretch,
-        iters as f64,
-        residual,
-    ];
-    state.series.push(row).map_err(|e| {
-        RunError::Failed(format!(
-            "series.csv at t = {:.6e} s: {e}; stopping rather than writing it",
-            state.t
-        ))
-    })?;
-    let tol = 1e-9 * scene.time.step.max(1e-30);
-    for (k, &to) in scene.output.outline_times.iter().enumerate() {
-        if !state.outline_times_done[k] && state.t + tol >= to {
-            state.outline_times_done[k] = true;
-            state.outlines.push(LabelledOutline {
-                label: crate::outputs::plots::time_label(state.t),
-                points: b.clone(),
-            });
-        }
-    }
-    if scene.output.vtu {
-        let files = stepper
-            .write_frame(dir, state.frame)
+    if let Some(dir) = dir {
+        state
+            .coupling
+            .write(&dir.join("coupling.csv"))
             .map_err(RunError::Failed)?;
-        if !files.files.is_empty() {
-            state.frames.push((state.t, files));
-            write_pvd_index(state, dir)?;
-        }
-        state.frame += 1;
     }
-    if scene.output.pictures {
-        for (k, &tf) in scene.output.flow_field_times.iter().enumerate() {
-            if !state.flow_times_done[k] && state.t + tol >= tf {
-                state.flow_times_done[k] = true;
-                draw_flow_pictures(&mut *stepper, scene, state.t, m.centroid, dir)
-                    .map_err(RunError::Failed)?;
-            }
-        }
-    }
-    Ok(())
-}
-
-fn finish_outputs(scene: &Scene, state: &RunnerState, dir: &Path) -> Result<(), RunError> {
-    state
-        .series
-        .write(&dir.join("series.csv"))
-        .map_err(RunError::Failed)?;
-    state
-        .coupling
-        .write(&dir.join("coupling.csv"))
-        .map_err(RunError::Failed)?;
-    write_pvd_index(state, dir)?;
-    if scene.output.pictures {
-        draw_run_pictures(scene, &state.outlines, &state.series, dir).map_err(RunError::Failed)?;
-    }
-    Ok(())
-}
-
-/// The window (m) of the flow and field pictures around a particle centred at `centroid`:
-/// ±max(L_p, 4a) along the channel, 0.8 of that across, clipped to the walls.
-pub fn flow_window(scene: &Scene, centroid: [f64; 2]) -> [f64; 4] {
-    let c = centroid;
-    let half_w = scene.particle_length().max(4.0 * scene.particle_radius());
-    let hh = 0.5 * scene.channel.height;
-    [
-        c[0] - half_w,
-        c[0] + half_w,
-        (c[1] - 0.8 * half_w).max(-hh),
-        (c[1] + 0.8 * half_w).min(hh),
-    ]
-}
-
-/// The pictures of one `output.flow_field_times` entry at time `t`: `efield_t*.png` (|E| with
-/// DEP forces, when there is a field) and `flow_t*.png` (uₓ with streamlines), each with its
-/// SVG twin.
-pub fn draw_flow_pictures<S: CoupledStepper + ?Sized>(
-    stepper: &mut S,
-    scene: &Scene,
-    t: f64,
-    centroid: [f64; 2],
-    dir: &Path,
-) -> Result<(), String> {
-    let window = flow_window(scene, centroid);
-    let name = format!("flow_t{:.3}ms.png", t * 1e3);
-    let ename = format!("efield_t{:.3}ms.png", t * 1e3);
-    let etitle = format!(
-        "{}: |E|, {}",
-        scene.title,
-        crate::outputs::plots::time_label(t)
-    );
-    stepper.electric_picture(&dir.join(&ename), &etitle, window)?;
-    let title = format!("{}: {}", scene.title, crate::outputs::plots::time_label(t));
-    if !stepper.flow_picture(&dir.join(&name), &title, window)? {
-        tracing::warn!("no fluid velocity available for the flow picture at t = {t}");
-    }
-    Ok(())
-}
-
-/// The pictures drawn at the end of a run from its outlines and series.csv: `outlines.png`
-/// (with `outlines.csv`), `angle_bend.png` and `velocity.png`, each with its SVG twin.
-pub fn draw_run_pictures(
-    scene: &Scene,
-    outlines: &[LabelledOutline],
-    series: &CsvTable,
-    dir: &Path,
-) -> Result<(), String> {
-    if !outlines.is_empty() {
-        let mut csv = crate::outputs::files::header_line(&["outline", "t", "x", "y"]);
-        for (k, o) in outlines.iter().enumerate() {
-            let t = scene
-                .output
-                .outline_times
-                .get(k)
-                .copied()
-                .unwrap_or(f64::NAN);
-            for p in &o.points {
-                csv += &format!("{k},{t:?},{:?},{:?}\n", p[0], p[1]);
-            }
-        }
-        atomic_write(&dir.join("outlines.csv"), csv.as_bytes())?;
-        let x0 = -0.5 * scene.channel.length;
-        let xs: Vec<f64> = outlines
-            .iter()
-            .flat_map(|o| o.points.iter().map(|p| p[0]))
-            .collect();
-        let (lo, hi) = xs
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, &x| (a.0.min(x), a.1.max(x)));
-        let pad = 0.5 * scene.channel.height.min(scene.channel.length);
-        let range = [(lo - 0.3 * pad).max(x0.min(lo)), hi + 0.3 * pad];
-        crate::outputs::plots::outlines_picture(
-            &dir.join("outlines.png"),
-            &scene.title,
-            outlines,
-            range,
-            scene.channel.height,
-        )?;
-    }
-    if series.rows.len() >= 2 {
-        let t = series.column("t").unwrap_or_default();
-        let curve = |name: &str, scale: f64| -> Vec<[f64; 2]> {
-            let y = series.column(name).unwrap_or_default();
-            t.iter().zip(y).map(|(a, b)| [a * 1e3, b * scale]).collect()
-        };
-        use crate::outputs::plots::{Axis, Chart, Series};
-        let chart = |png: &str, y: Axis, y2: Option<Axis>, series: Vec<Series>| {
-            let c = Chart {
-                title: scene.title.clone(),
-                x: Axis::linear("t (ms)"),
-                y,
-                y2,
-                series,
-                notes: Vec::new(),
-            };
-            crate::outputs::plots::curves_picture(&dir.join(png), &c)
-        };
-        // One quantity per axis: θ, bend and D in three stacked panels over the same t.
-        let panel = |y: &str, name: &str, k: usize| {
-            crate::outputs::plots::Panel::Chart(Chart {
-                title: String::new(),
-                x: Axis::linear("t (ms)"),
-                y: Axis::linear(y),
-                y2: None,
-                series: vec![Series::line("", curve(name, 1.0)).colour(k)],
-                notes: Vec::new(),
-            })
-        };
-        crate::outputs::plots::draw_figure(
-            &dir.join("angle_bend.png"),
-            &crate::outputs::plots::Figure {
-                title: scene.title.clone(),
-                panels: vec![
-                    panel("θ (°)", "theta_deg", 0),
-                    panel("bend (–)", "bend", 1),
-                    panel("stretch ratio D (–)", "stretch_D", 2),
-                ],
-                columns: 1,
-                panel_size: (900, 260),
-                shared_legend: false,
-                notes: Vec::new(),
-            },
-        )?;
-        chart(
-            "velocity.png",
-            Axis::linear("mean particle velocity (µm/s)"),
-            None,
-            vec![
-                Series::line("uₚ (x)", curve("up", 1e6)),
-                Series::line("vₚ (y)", curve("vp", 1e6)).dashed(),
-            ],
-        )?;
-    }
-    Ok(())
-}
-
-/// Rewrites the `.pvd` index of every frame collection (fluid, solid) from the frames so
-/// far, atomically: called after every frame, so a killed run leaves a valid index.
-fn write_pvd_index(state: &RunnerState, dir: &Path) -> Result<(), RunError> {
-    if !state.frames.is_empty() {
-        let mut names: Vec<String> = Vec::new();
-        for (_, f) in &state.frames {
-            for (c, _) in &f.files {
-                if !names.contains(c) {
-                    names.push(c.clone());
-                }
-            }
-        }
-        for name in names {
-            let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
-            for (t, f) in &state.frames {
-                for (c, file) in &f.files {
-                    if *c == name {
-                        pvd += &format!(
-                            "    <DataSet timestep=\"{t:e}\" part=\"0\" file=\"{file}\"/>\n"
-                        );
-                    }
-                }
-            }
-            pvd += "  </Collection>\n</VTKFile>\n";
-            atomic_write(&dir.join(format!("{name}.pvd")), pvd.as_bytes())
-                .map_err(RunError::Failed)?;
-        }
-    }
-    Ok(())
+    probe.finish()
 }
 
 /// Sends the tracing log to the run folder's `ekfsi.log` (see `runlog.rs`).
@@ -877,12 +672,12 @@ fn attach_log(dir: &Path, append: bool) {
 
 /// SIGINT / SIGTERM at a window boundary: checkpoint (so `--resume` continues from here) and
 /// the outputs so far, then the error that makes `ekfsi run` exit 130.
-fn stop_on_signal(
-    scene: &Scene,
-    scene_toml: &str,
-    stepper: &mut dyn CoupledStepper,
-    state: &mut RunnerState,
-    dir: &Path,
+fn stop_on_signal<S: CoupledStepper + ?Sized, P: Probe<S> + ?Sized>(
+    input: &str,
+    stepper: &mut S,
+    probe: &mut P,
+    state: &mut LoopState,
+    dir: Option<&Path>,
 ) -> RunError {
     let sig = crate::run::interrupt::signal_name().unwrap_or("signal");
     tracing::warn!(
@@ -890,23 +685,31 @@ fn stop_on_signal(
         window = state.window,
         "{sig}: stopping at the window boundary"
     );
-    if let Err(e) = write_checkpoint(scene_toml, stepper, state, dir) {
+    if let Some(dir) = dir {
+        if let Err(e) = write_checkpoint(input, stepper, probe, state, dir) {
+            return e;
+        }
+    }
+    if let Err(e) = finish_outputs::<S, P>(probe, state, dir) {
         return e;
     }
-    if let Err(e) = finish_outputs(scene, state, dir) {
-        return e;
+    match dir {
+        Some(dir) => RunError::Signalled(format!(
+            "{sig}: stopped at t = {:.6e} s after window {}; checkpoint and outputs so far are in '{}'; continue with --resume",
+            state.t,
+            state.window,
+            dir.display()
+        )),
+        None => RunError::Signalled(format!(
+            "{sig}: stopped at t = {:.6e} s after window {}",
+            state.t, state.window
+        )),
     }
-    RunError::Signalled(format!(
-        "{sig}: stopped at t = {:.6e} s after window {}; checkpoint and outputs so far are in '{}'; continue with --resume",
-        state.t,
-        state.window,
-        dir.display()
-    ))
 }
 
 /// Reads `dir/checkpoint.bin` for `--resume`: magic number, format version and scene hash
 /// first (`checkpoint.rs`), each mismatch one line naming what differs.
-fn read_checkpoint(dir: &Path, scene_toml: &str) -> Result<Checkpoint, RunError> {
+fn read_checkpoint(dir: &Path, input: &str) -> Result<Checkpoint, RunError> {
     use crate::run::checkpoint::{check, first_difference, payload, HeaderError, FORMAT_VERSION};
     let path = dir.join(CHECKPOINT_FILE);
     let bytes = std::fs::read(&path)
@@ -916,7 +719,7 @@ fn read_checkpoint(dir: &Path, scene_toml: &str) -> Result<Checkpoint, RunError>
             .map(|(c, _)| c)
             .map_err(|e| e.to_string())
     };
-    match check(&bytes, scene_toml) {
+    match check(&bytes, input) {
         Ok(p) => decode(p).map_err(|e| {
             RunError::Input(format!(
                 "--resume: '{}' is damaged ({e}); run with --force to start over",
@@ -934,7 +737,7 @@ fn read_checkpoint(dir: &Path, scene_toml: &str) -> Result<Checkpoint, RunError>
         Err(HeaderError::Scene { found, expected }) => {
             let what = payload(&bytes)
                 .and_then(|p| decode(p).ok())
-                .map(|ck| first_difference(scene_toml, &ck.scene_toml))
+                .map(|ck| first_difference(input, &ck.input))
                 .unwrap_or_else(|| "the stored scene is unreadable".into());
             Err(RunError::Input(format!(
                 "--resume: the scene differs from the one '{}' was started with (scene hash {expected:016x}, checkpoint {found:016x}: {what}); resume with the same scene ({}) or use --force",

@@ -1,6 +1,7 @@
 //! The coupled system of a scene as the runner's [`CoupledStepper`]: [`FsiStepper`] advances
-//! the coupler one window at a time, exports and imports checkpoints, and gives the runner the
-//! particle boundary, its mean velocity, VTU frames and the flow and field pictures.
+//! the coupler one window at a time, exports and imports checkpoints, and (as a
+//! [`ParticleStepper`]) gives the capsule probe the particle boundary, its mean velocity, VTU
+//! frames and the flow and field pictures.
 //!
 //! Checkpoints (restart without replay, issue 15): a checkpoint holds the state every solver
 //! exports between two windows — the fluid solver's (`FluidSolver::export_state`: mesh, BDF
@@ -14,8 +15,9 @@
 
 use crate::adapters::fluid::FluidSideState;
 use crate::adapters::lock;
+use crate::run::capsule::{self, FrameFiles, ParticleStepper};
 use crate::run::runner::{
-    self, CoupledStepper, FailureKind, FrameFiles, RunError, RunOptions, RunSummary, WindowFailure,
+    CoupledStepper, FailureKind, RunError, RunOptions, RunSummary, WindowFailure,
 };
 use crate::scene::Scene;
 use crate::system::{build_with, Built, Remotes};
@@ -165,24 +167,6 @@ impl CoupledStepper for FsiStepper {
         Ok(rep)
     }
 
-    fn particle_boundary(&self) -> Vec<[f64; 2]> {
-        self.sync_or_warn();
-        let s = lock(&self.built.solid);
-        let d = s.model.displacement();
-        let nodes = s.model.interface_nodes().to_vec();
-        s.model
-            .reference_interface_coords()
-            .iter()
-            .zip(&nodes)
-            .map(|(x, &n)| [x[0] + d[n][0], x[1] + d[n][1]])
-            .collect()
-    }
-
-    fn mean_velocity(&self) -> [f64; 2] {
-        self.sync_or_warn();
-        lock(&self.built.solid).model.mean_velocity()
-    }
-
     fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
         if let Some(r) = &self.remote {
             return Ok(r.boundary.clone());
@@ -230,6 +214,26 @@ impl CoupledStepper for FsiStepper {
             self.set_boundary(ck.fluid, ck.solid);
         }
         Ok(())
+    }
+}
+
+impl ParticleStepper for FsiStepper {
+    fn particle_boundary(&self) -> Vec<[f64; 2]> {
+        self.sync_or_warn();
+        let s = lock(&self.built.solid);
+        let d = s.model.displacement();
+        let nodes = s.model.interface_nodes().to_vec();
+        s.model
+            .reference_interface_coords()
+            .iter()
+            .zip(&nodes)
+            .map(|(x, &n)| [x[0] + d[n][0], x[1] + d[n][1]])
+            .collect()
+    }
+
+    fn mean_velocity(&self) -> [f64; 2] {
+        self.sync_or_warn();
+        lock(&self.built.solid).model.mean_velocity()
     }
 
     fn write_frame(&self, dir: &Path, index: usize) -> Result<FrameFiles, String> {
@@ -306,7 +310,7 @@ impl CoupledStepper for FsiStepper {
     }
 }
 
-/// Builds the coupled system for `scene` and runs it with [`runner::run`].
+/// Builds the coupled system for `scene` and runs it with [`capsule::run`].
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     run_scene_with(scene, opts, Remotes::default())
 }
@@ -339,5 +343,5 @@ pub fn run_scene_with(
             "coupled system built"
         );
     }
-    runner::run(scene, &mut stepper, opts)
+    capsule::run(scene, &mut stepper, opts)
 }

@@ -749,6 +749,27 @@ impl Scene {
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialise: {e}\n"))
     }
+
+    /// The scene's hash: that of its resolved TOML ([`scene_hash`]), in `checkpoint.bin` and
+    /// in the handshake of a participant served in another process.
+    pub fn hash(&self) -> u64 {
+        scene_hash(&self.to_toml())
+    }
+}
+
+/// FNV-1a 64 of `text` (stable across platforms and Rust versions, unlike `DefaultHasher`).
+pub fn fnv1a64(text: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in text {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Hash of a resolved scene (its TOML as [`Scene::to_toml`] writes it).
+pub fn scene_hash(scene_toml: &str) -> u64 {
+    fnv1a64(scene_toml.as_bytes())
 }
 
 #[cfg(test)]

@@ -54,9 +54,9 @@ pub struct Remotes {
 pub const DEFAULT_PEER_TIMEOUT_S: f64 = 600.0;
 
 /// The hash a participant process and the coupler compare in their handshake (the scene's,
-/// as in `checkpoint.bin`).
+/// as in `checkpoint.bin`: [`Scene::hash`]).
 pub fn scene_hash(scene: &Scene) -> u64 {
-    crate::run::checkpoint::scene_hash(&scene.to_toml())
+    scene.hash()
 }
 
 /// Connects to the participant processes at `fluid_at` / `solid_at` ("host:port", served by
