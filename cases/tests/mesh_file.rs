@@ -218,7 +218,8 @@ fn default_scene_from_file_matches_generator() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Each bad-file class is an error of the scene's validation naming `mesh.file` and what to fix.
+/// Each bad-file class is an error of the scene's prepare step (`system/prepare.rs`, after the
+/// validation of its values) naming `mesh.file` and what to fix.
 #[test]
 fn bad_files_are_input_errors() {
     let scene = default_scene();
@@ -292,7 +293,7 @@ fn bad_files_are_input_errors() {
         assert!(!e.contains('\n'), "{what}: not one line: {e}");
         let mut sc = scene.clone();
         sc.mesh.file = Some(path);
-        let errs = sc.validate();
+        let errs = cases::system::prepare::issues(&sc);
         assert!(
             errs.iter().any(|i| i.field == "mesh.file"),
             "{what}: {errs:?}"
@@ -303,9 +304,10 @@ fn bad_files_are_input_errors() {
     std::fs::write(&path, &good).unwrap();
     let mut sc = scene.clone();
     sc.mesh.file = Some(path.clone());
-    assert!(sc.validate().is_empty(), "{:?}", sc.validate());
+    let issues = cases::system::prepare::issues(&sc);
+    assert!(issues.is_empty(), "{issues:?}");
     sc.channel.length = 120e-6;
-    let errs = sc.validate();
+    let errs = cases::system::prepare::issues(&sc);
     assert!(
         errs.iter()
             .any(|i| i.field == "mesh.file" && i.message.contains("channel.length")),
@@ -320,8 +322,9 @@ fn bad_files_are_input_errors() {
 #[test]
 fn shipped_example_scene_reads() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let scene = Scene::load(&dir.join("default_from_msh.toml")).expect("example scene loads");
-    let issues = scene.validate();
+    let scene = cases::system::prepare::load(&dir.join("default_from_msh.toml"))
+        .expect("example scene loads");
+    let issues = cases::system::prepare::issues(&scene);
     assert!(issues.is_empty(), "{issues:?}");
     let m = load_channel_particle(&dir.join("default_from_msh.msh")).unwrap();
     assert_eq!(m.file_order, 2);

@@ -1,5 +1,5 @@
-//! The files of `cases/src` import each other without cycles (the layout of `cases/src/lib.rs`:
-//! a module imports only from the roles above it).
+//! The files of `cases/src` import each other without cycles, and so do its directories (the
+//! layout of `cases/src/lib.rs`: a module imports only from the roles above it).
 //!
 //! Each file is a module (`scene/mod.rs` is `scene`, `run/runner.rs` is `run::runner`). An edge
 //! `a → b` is a path to `b` in `a`'s code outside its `#[cfg(test)]` part and outside comments:
@@ -208,6 +208,54 @@ fn the_files_of_cases_import_each_other_without_cycles() {
     assert!(
         cycles.is_empty(),
         "import cycles in cases/src:\n{}",
+        cycles.join("\n")
+    );
+}
+
+/// The directories of `cases/src` (the roles of `cases/src/lib.rs`: `scene`, `adapters`,
+/// `outputs`, `system`, `run`, `commands`, and the single-file `error` and `turek_hron`) import
+/// each other without cycles either: each file's edges, read at the level of the directory
+/// it lies in.
+#[test]
+fn the_directories_of_cases_import_each_other_without_cycles() {
+    let g = graph();
+    let mut dirs: BTreeMap<Vec<String>, BTreeSet<Vec<String>>> = BTreeMap::new();
+    for (a, deps) in &g {
+        let Some(top) = a.first() else { continue };
+        let entry = dirs.entry(vec![top.clone()]).or_default();
+        for b in deps {
+            if let Some(other) = b.first().filter(|o| *o != top) {
+                entry.insert(vec![other.clone()]);
+            }
+        }
+    }
+    let m = |s: &str| vec![s.to_string()];
+    assert!(dirs.len() >= 8, "found only {:?}", dirs.keys());
+    // The checker sees the edges it should: the loop imports the outputs and the build.
+    assert!(
+        dirs[&m("run")].contains(&m("outputs")),
+        "{:?}",
+        dirs[&m("run")]
+    );
+    assert!(
+        dirs[&m("run")].contains(&m("system")),
+        "{:?}",
+        dirs[&m("run")]
+    );
+    let mut cycles = Vec::new();
+    for d in dirs.keys() {
+        if reach(&dirs, d).contains(d) {
+            let back: Vec<String> = dirs[d]
+                .iter()
+                .filter(|o| reach(&dirs, o).contains(d))
+                .map(|o| format!("{} → {}", d[0], o[0]))
+                .collect();
+            cycles.push(back.join(", "));
+        }
+    }
+    assert!(
+        cycles.is_empty(),
+        "import cycles between the directories of cases/src:\n{}",
         cycles.join("\n")
     );
 }

@@ -354,7 +354,7 @@ pub fn start(
             let path = abs.join(SCENES_DIR).join(format!("{name}.toml"));
             atomic_write(&path, portable(sc).to_toml().as_bytes())?;
             // Run what the file says, as a SLURM task will.
-            loaded.push(Scene::load(&path).map_err(|e| e.join("; "))?);
+            loaded.push(crate::system::prepare::load(&path).map_err(|e| e.join("; "))?);
         }
         manifest.write(&abs)?;
         if let Some(exe) = &exe {
@@ -602,7 +602,7 @@ pub fn collect(
         .map_err(|e| CommandError::input(format!("collect: '{}': {e}", dir.display())))?;
     let mut scenes = Vec::new();
     for name in &m.members {
-        let s = Scene::load(&dir.join(SCENES_DIR).join(format!("{name}.toml")))
+        let s = crate::system::prepare::load(&dir.join(SCENES_DIR).join(format!("{name}.toml")))
             .map_err(|e| CommandError::input(format!("collect: member scene {}", e.join("; "))))?;
         scenes.push(s);
     }

@@ -308,10 +308,10 @@ fn init_tracing(verbose: u8, run_log: bool) {
 /// Loads a scene file or the default; errors already formatted one per line.
 pub fn load_scene(path: Option<&Path>) -> Result<Scene, Vec<String>> {
     match path {
-        Some(p) => Scene::load(p),
+        Some(p) => crate::system::prepare::load(p),
         None => {
             let s = Scene::default();
-            let issues = s.validate();
+            let issues = crate::system::prepare::issues(&s);
             if issues.is_empty() {
                 Ok(s)
             } else {
@@ -411,7 +411,7 @@ fn command(command: Command) -> Result<(), CommandError> {
             Ok(())
         }
         Command::Check { scene } => {
-            let s = Scene::load(&scene).map_err(CommandError::Input)?;
+            let s = crate::system::prepare::load(&scene).map_err(CommandError::Input)?;
             println!("{}: ok — {}", scene.display(), s.title);
             print!("{}", EffectReport::new(&s).to_text());
             for w in crate::scene::advice::coupling_warnings(&s) {
@@ -497,7 +497,7 @@ fn command(command: Command) -> Result<(), CommandError> {
             quiet,
             engine,
         } => {
-            let s = Scene::load(&scene).map_err(CommandError::Input)?;
+            let s = crate::system::prepare::load(&scene).map_err(CommandError::Input)?;
             if jobs.is_some() && engine.engine == EngineName::Slurm {
                 return Err(CommandError::input("--jobs is for the local engine; with --engine slurm, SLURM runs the array tasks as the partition allows"));
             }
@@ -526,7 +526,7 @@ fn command(command: Command) -> Result<(), CommandError> {
             out,
             engine,
         } => {
-            let s = Scene::load(&scene).map_err(CommandError::Input)?;
+            let s = crate::system::prepare::load(&scene).map_err(CommandError::Input)?;
             crate::commands::study::study(&s, &refine, levels, end, &out, &engine.options(1, true))
         }
         Command::Collect {

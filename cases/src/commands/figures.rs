@@ -52,7 +52,7 @@ pub fn figure(
                     }
                     truncate(&mut sc, e);
                 }
-                if let Some(i) = sc.validate().first() {
+                if let Some(i) = crate::system::prepare::issues(&sc).first() {
                     return fail(format!("{}.toml: {i}", s.name));
                 }
                 members.push((s.name.to_string(), sc));

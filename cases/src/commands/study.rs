@@ -249,7 +249,7 @@ impl StudyRun {
 /// Runs `scene` into `dir` (cleared first) with the watch; `fail_attempts` lists window
 /// attempts to fail on purpose (test hook, normally empty).
 pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result<StudyRun, String> {
-    let issues = scene.validate();
+    let issues = crate::system::prepare::issues(scene);
     if !issues.is_empty() {
         return Err(issues
             .iter()

@@ -77,7 +77,7 @@ pub fn sweep(
             Ok(s) => s,
             Err(e) => return fail(e),
         };
-        let issues = s.validate();
+        let issues = crate::system::prepare::issues(&s);
         if let Some(i) = issues.first() {
             return fail(format!("--vary {key}={v}: {i}"));
         }

@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod gmsh;
+pub mod prepare;
 
 use crate::adapters::flat;
 use crate::adapters::fluid::{FluidSide, SharedFluid};
