@@ -15,7 +15,7 @@
 //! | 9 | the flow-field pictures at 1, 2, 4, 12 ms (copied from the member folder) |
 
 use crate::commands::batch::{EngineOptions, FigureInfo, Kind, Manifest};
-use crate::commands::members::{MemberState, MemberStatus};
+use crate::commands::members::{last_row_cells, MemberState, MemberStatus, LAST_ROW_COLUMNS};
 use crate::error::CommandError;
 use crate::outputs::files::{atomic_write, read_csv};
 use crate::scene::library::{figure_scenes, ShippedScene};
@@ -103,34 +103,14 @@ pub fn finish(
     members: &[(String, Scene)],
     status: &[MemberStatus],
 ) -> Result<(), String> {
-    let mut csv = crate::outputs::files::header_line(&[
-        "member",
-        "status",
-        "t_end",
-        "xc",
-        "yc",
-        "up",
-        "vp",
-        "theta_deg",
-        "bend",
-        "stretch_D",
-        "title",
-        "t_reached",
-        "reason",
-    ]);
+    let mut columns = vec!["member", "status"];
+    columns.extend(LAST_ROW_COLUMNS);
+    columns.extend(["title", "t_reached", "reason"]);
+    let mut csv = crate::outputs::files::header_line(&columns);
     for ((name, sc), st) in members.iter().zip(status) {
         let shown = matches!(st.state, MemberState::Ok | MemberState::Failed);
-        let cells = shown
-            .then(|| last_row(&out.join(name)))
-            .flatten()
-            .map(|r| {
-                r[..8]
-                    .iter()
-                    .map(|v| format!("{v:?}"))
-                    .collect::<Vec<_>>()
-                    .join(",")
-            })
-            .unwrap_or_else(|| ",,,,,,,".into());
+        let last = shown.then(|| last_row(&out.join(name))).flatten();
+        let cells = last_row_cells(last.as_deref());
         let (state, reached, reason) = st.csv_cells();
         csv += &format!(
             "{name},{state},{cells},\"{}\",{reached},{reason}\n",

@@ -445,9 +445,50 @@ pub fn member_status(dir: &Path, ev: &Evidence) -> MemberStatus {
     MemberStatus::new(MemberState::Missing, None, "not started".into(), dir)
 }
 
+/// The columns a batch's summary (a sweep's `summary.csv`, a figure's `figure.csv`) takes from
+/// each member's last `series.csv` row: its time, named `t_end`, and the particle's metrics
+/// (the first 8 columns of `run::capsule::SERIES_HEADER`).
+pub const LAST_ROW_COLUMNS: [&str; 8] = [
+    "t_end",
+    "xc",
+    "yc",
+    "up",
+    "vp",
+    "theta_deg",
+    "bend",
+    "stretch_D",
+];
+
+/// The cells of [`LAST_ROW_COLUMNS`] from a member's last series row (shortest round-trip
+/// form), empty cells when there is none.
+pub fn last_row_cells(row: Option<&[f64]>) -> String {
+    match row {
+        Some(r) => r[..LAST_ROW_COLUMNS.len()]
+            .iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(","),
+        None => ",".repeat(LAST_ROW_COLUMNS.len() - 1),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn last_row_columns_are_the_series_columns() {
+        let h = crate::run::capsule::SERIES_HEADER;
+        assert_eq!(LAST_ROW_COLUMNS[0], "t_end");
+        assert_eq!(h[0], "t");
+        assert_eq!(LAST_ROW_COLUMNS[1..], h[1..LAST_ROW_COLUMNS.len()]);
+        assert_eq!(last_row_cells(None), ",,,,,,,");
+        let row: Vec<f64> = (0..10).map(f64::from).collect();
+        assert_eq!(
+            last_row_cells(Some(&row)),
+            "0.0,1.0,2.0,3.0,4.0,5.0,6.0,7.0"
+        );
+    }
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("ekfsi-members-{}-{name}", std::process::id()));

@@ -3,7 +3,7 @@
 //! (`cases/src/commands/batch.rs`).
 
 use crate::commands::batch::{EngineOptions, Kind, Manifest, SweepInfo};
-use crate::commands::members::{MemberState, MemberStatus};
+use crate::commands::members::{last_row_cells, MemberState, MemberStatus, LAST_ROW_COLUMNS};
 use crate::error::CommandError;
 use crate::outputs::files::atomic_write;
 use crate::scene::Scene;
@@ -130,22 +130,10 @@ pub fn write_summary(
     folders: &[String],
     status: &[MemberStatus],
 ) -> Result<(), String> {
-    let mut csv = crate::outputs::files::header_line(&[
-        key,
-        "status",
-        "t_end",
-        "xc",
-        "yc",
-        "up",
-        "vp",
-        "theta_deg",
-        "bend",
-        "stretch_D",
-        "mean_iters",
-        "folder",
-        "t_reached",
-        "reason",
-    ]);
+    let mut columns = vec![key, "status"];
+    columns.extend(LAST_ROW_COLUMNS);
+    columns.extend(["mean_iters", "folder", "t_reached", "reason"]);
+    let mut csv = crate::outputs::files::header_line(&columns);
     for ((v, folder), st) in values.iter().zip(folders).zip(status) {
         let shown = matches!(st.state, MemberState::Ok | MemberState::Failed);
         let member = dir.join(folder);
@@ -159,14 +147,7 @@ pub fn write_summary(
             .and_then(|t| t.column("iterations"))
             .filter(|c| !c.is_empty())
             .map(|c| c.iter().sum::<f64>() / c.len() as f64);
-        let cells = match last {
-            Some(r) => r[..8]
-                .iter()
-                .map(|x| format!("{x:?}"))
-                .collect::<Vec<_>>()
-                .join(","),
-            None => ",,,,,,,".into(),
-        };
+        let cells = last_row_cells(last.as_deref());
         let (state, reached, reason) = st.csv_cells();
         csv += &format!(
             "{},{state},{cells},{},{folder},{reached},{reason}\n",

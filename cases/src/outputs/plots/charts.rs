@@ -2,7 +2,7 @@
 //! and channel views (particle outlines between the walls, equal scales), alone or as the
 //! panels of one figure. Legends sit in a strip right of the panels, so they never cover data.
 
-use super::render::{de, render, Draw};
+use super::render::{de, micron_axes, render, Draw};
 use super::style::{self, colour, BLACK, FONT, GREY, GRID, WHITE};
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
@@ -557,20 +557,7 @@ fn draw_outline_panel<DB: DrawingBackend>(
         .y_label_area_size(yl)
         .build_cartesian_2d(mid - half..mid + half, y0..y1)
         .map_err(de)?;
-    let f = |v: &f64| style::tick_label(*v);
-    cc.configure_mesh()
-        .disable_mesh()
-        .axis_style(BLACK)
-        .x_desc("x (µm)")
-        .y_desc("y (µm)")
-        .label_style((FONT, style::TICK_PX))
-        .axis_desc_style((FONT, style::LABEL_PX))
-        .x_labels(9)
-        .y_labels(5)
-        .x_label_formatter(&f)
-        .y_label_formatter(&f)
-        .draw()
-        .map_err(de)?;
+    micron_axes(&mut cc, 5)?;
     // Walls: grey bands outside ±d/2, where they lie in the view.
     if y1 > hh {
         for s in [1.0, -1.0] {

@@ -8,7 +8,7 @@
 //! of its own bounding box), so a picture costs O(pixels + elements) and never a point search
 //! per pixel; streamlines are then traced in the sampled grid.
 
-use super::render::{de, render, Draw};
+use super::render::{de, micron_axes, render, Draw};
 use super::style::{self, ColourMap, BLACK, FONT, GREY};
 use fem_kernel::locate::{invert_p2_map, outside_measure, p2_element_bbox, INSIDE_TOLERANCE};
 use fem_kernel::mesh::{TriMesh, EDGE_CORNERS};
@@ -364,20 +364,7 @@ impl Draw for FieldPicture {
             .strip_coord_spec()
             .draw(&bitmap)
             .map_err(de)?;
-        let f = |v: &f64| style::tick_label(*v);
-        cc.configure_mesh()
-            .disable_mesh()
-            .axis_style(BLACK)
-            .x_desc("x (µm)")
-            .y_desc("y (µm)")
-            .label_style((FONT, style::TICK_PX))
-            .axis_desc_style((FONT, style::LABEL_PX))
-            .x_labels(9)
-            .y_labels(7)
-            .x_label_formatter(&f)
-            .y_label_formatter(&f)
-            .draw()
-            .map_err(de)?;
+        micron_axes(&mut cc, 7)?;
         let thin = ShapeStyle::from(&BLACK).stroke_width(style::THIN_PX);
         let head = 0.012 * (w[1] - w[0]);
         for l in &self.lines {

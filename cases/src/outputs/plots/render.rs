@@ -2,6 +2,7 @@
 //! and [`super::fields`] draw through.
 
 use super::style;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -13,6 +14,29 @@ pub(crate) trait Draw {
 
 pub(crate) fn de<E: std::fmt::Debug>(e: E) -> String {
     format!("drawing failed: {e:?}")
+}
+
+/// The axes of a picture of the channel, in µm (x along it, y across), without a grid: the
+/// outline pictures ([`super::charts`]) and the field pictures ([`super::fields`]) share them;
+/// `y_labels` ticks across.
+pub(crate) fn micron_axes<DB: DrawingBackend>(
+    cc: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    y_labels: usize,
+) -> Result<(), String> {
+    let f = |v: &f64| style::tick_label(*v);
+    cc.configure_mesh()
+        .disable_mesh()
+        .axis_style(style::BLACK)
+        .x_desc("x (µm)")
+        .y_desc("y (µm)")
+        .label_style((style::FONT, style::TICK_PX))
+        .axis_desc_style((style::FONT, style::LABEL_PX))
+        .x_labels(9)
+        .y_labels(y_labels)
+        .x_label_formatter(&f)
+        .y_label_formatter(&f)
+        .draw()
+        .map_err(de)
 }
 
 /// The SVG twin of a picture path (`x.png` → `x.svg`).
