@@ -1,8 +1,7 @@
 //! `cases`: scenes, the wiring of the ekfsi solvers to the coupler, the runner, outputs, and
 //! the `ekfsi` command-line program. One directory a role. No import cycle runs between the
-//! files (`tests/module_graph.rs` checks); between the directories two back-edges remain:
-//! `scene` validation calls `system::gmsh::check_scene_file`, and `system` uses
-//! `run::checkpoint::scene_hash`.
+//! files, nor between the directories (`tests/module_graph.rs` checks both): a module imports
+//! only from the roles above it in the table (`commands` from all, `scene` from none).
 //!
 //! | module | role |
 //! |---|---|
@@ -11,8 +10,8 @@
 //! | [`adapters`] | the participant adapters, one per participant (fluid, solid — hyperelastic or rigid) |
 //! | [`outputs`] | what runs write and draw: files and CSV tables, pictures, VTU frames, shape metrics |
 //! | [`system`] | the build of a coupled system: scene → solver inputs, meshes (generated or Gmsh), the coupler |
-//! | [`run`] | the one runner and its time loop, the coupled system as a stepper, checkpoints, signals, the run log |
-//! | [`turek_hron`] | the Turek–Hron FSI benchmark (its own channel, flag and adapters) |
+//! | [`run`] | the one time loop (`run::runner::drive`: any stepper, any probe), the capsule probe of the scene runs, the coupled system as a stepper, checkpoints, signals, the run log |
+//! | [`turek_hron`] | the Turek–Hron FSI benchmark: its channel, flag and coupler, on the adapters and the time loop of the scene runs, with its own probe (point A, drag, lift) |
 //! | [`commands`] | the commands of `ekfsi` and the command line |
 
 pub mod adapters;
