@@ -57,6 +57,8 @@ pub const COLUMN_UNITS: &[(&str, &str, bool)] = &[
     ("retries", "-", false),
     ("rejections", "-", false),
     ("time_error", "-", true),
+    ("min_det_j_solid", "-", true),
+    ("min_det_j_fluid", "-", true),
     // coupling.csv: wall seconds per coupler stage (`coupler::Stage::TIMED`)
     ("mesh_s", "s", false),
     ("prepare_s", "s", false),
@@ -64,8 +66,11 @@ pub const COLUMN_UNITS: &[(&str, &str, bool)] = &[
     ("solid_s", "s", false),
     ("acceleration_s", "s", false),
     ("total_s", "s", false),
-    // outlines.csv
+    // outlines.csv, interface.csv
     ("outline", "-", false),
+    ("node", "-", false),
+    ("vx", "m/s", false),
+    ("vy", "m/s", false),
     ("x", "m", false),
     ("y", "m", false),
     // figure.csv, sweep and study summaries

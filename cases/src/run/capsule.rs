@@ -1,5 +1,6 @@
 //! The capsule probe: what a scene run records of its particle — `series.csv` (t, xc, yc, up,
-//! vp, theta_deg, bend, stretch_D, iters, residual) at the output times, the outlines at
+//! vp, theta_deg, bend, stretch_D, iters, residual) and `interface.csv` (t, node, x, y, vx, vy
+//! of every interface node) at the output times, the outlines at
 //! `output.outline_times`, VTU frames and the flow and field pictures — and [`run`], the time
 //! loop of `run/runner.rs` with it.
 //!
@@ -31,6 +32,12 @@ pub trait ParticleStepper: CoupledStepper {
     fn particle_boundary(&self) -> Vec<[f64; 2]>;
     /// Seed eq. 13 mean particle velocity (area average of ∂w/∂t), m/s.
     fn mean_velocity(&self) -> [f64; 2];
+    /// Velocity (m/s) of the nodes of [`ParticleStepper::particle_boundary`], same order, as
+    /// the solid's integrator gives it (the interface velocity the fluid sees); default: none
+    /// (written as zeros in `interface.csv`).
+    fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
+        None
+    }
     /// Writes output frame `index` (VTU files) into `dir`; default: none.
     fn write_frame(&self, _dir: &Path, _index: usize) -> Result<FrameFiles, String> {
         Ok(FrameFiles { files: Vec::new() })
@@ -81,12 +88,20 @@ pub const SERIES_HEADER: [&str; 10] = [
     "residual",
 ];
 
+/// `interface.csv` columns: one row per interface node per output time: the node's index in
+/// the interface order ([`ParticleStepper::particle_boundary`]), its position (m) and velocity
+/// (m/s). Two runs of one scene have the same interface nodes, so their rows compare node by
+/// node: this is the interface motion `time.tolerance` controls (`coupler/src/timestep.rs`).
+pub const INTERFACE_HEADER: [&str; 6] = ["t", "node", "x", "y", "vx", "vy"];
+
 /// What the capsule probe has recorded so far (checkpointed).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CapsuleRecord {
     pub frame: usize,
     pub prev_theta: Option<f64>,
     pub series: CsvTable,
+    /// `interface.csv` rows ([`INTERFACE_HEADER`]).
+    pub interface: CsvTable,
     pub outlines: Vec<LabelledOutline>,
     pub outline_times_done: Vec<bool>,
     pub flow_times_done: Vec<bool>,
@@ -111,6 +126,7 @@ impl<'a> CapsuleProbe<'a> {
                 frame: 0,
                 prev_theta: Some(scene.particle.angle_deg),
                 series: CsvTable::new(&SERIES_HEADER),
+                interface: CsvTable::new(&INTERFACE_HEADER),
                 outlines: Vec::new(),
                 outline_times_done: vec![false; scene.output.outline_times.len()],
                 flow_times_done: vec![false; scene.output.flow_field_times.len()],
@@ -164,6 +180,10 @@ impl<S: ParticleStepper + ?Sized> Probe<S> for CapsuleProbe<'_> {
             .series
             .write(&self.dir.join("series.csv"))
             .map_err(RunError::Failed)?;
+        state
+            .interface
+            .write(&self.dir.join("interface.csv"))
+            .map_err(RunError::Failed)?;
         write_pvd_index(state, &self.dir)?;
         if self.scene.output.pictures {
             draw_run_pictures(self.scene, &state.outlines, &state.series, &self.dir)
@@ -193,6 +213,10 @@ pub fn csv_headers() -> Vec<(&'static str, Vec<String>)> {
             SERIES_HEADER.iter().map(|s| s.to_string()).collect(),
         ),
         ("coupling.csv", coupling_header()),
+        (
+            "interface.csv",
+            INTERFACE_HEADER.iter().map(|s| s.to_string()).collect(),
+        ),
     ]
 }
 
@@ -232,6 +256,22 @@ fn write_output_row<S: ParticleStepper + ?Sized>(
             t
         ))
     })?;
+    let vb = stepper.boundary_velocity();
+    for (k, x) in b.iter().enumerate() {
+        let v = vb
+            .as_ref()
+            .and_then(|v| v.get(k))
+            .copied()
+            .unwrap_or([0.0; 2]);
+        state
+            .interface
+            .push(vec![t, k as f64, x[0], x[1], v[0], v[1]])
+            .map_err(|e| {
+                RunError::Failed(format!(
+                    "interface.csv at t = {t:.6e} s: {e}; stopping rather than writing it"
+                ))
+            })?;
+    }
     let tol = 1e-9 * scene.time.step.max(1e-30);
     for (k, &to) in scene.output.outline_times.iter().enumerate() {
         if !state.outline_times_done[k] && t + tol >= to {
