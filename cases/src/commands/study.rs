@@ -18,8 +18,9 @@ use crate::commands::batch::{EngineOptions, Kind, Manifest, StudyInfo};
 use crate::commands::members::MemberStatus;
 use crate::error::CommandError;
 use crate::outputs::files::{read_csv, CsvTable, FolderMode};
+use crate::run::capsule::{self, FrameFiles, ParticleStepper};
 use crate::run::runner::{
-    self, CoupledStepper, FrameFiles, RunOptions, RunSummary, WindowFailure, WindowReport,
+    self, CoupledStepper, RunOptions, RunSummary, WindowFailure, WindowReport,
 };
 use crate::run::stepper::FsiStepper;
 use crate::scene::Scene;
@@ -176,6 +177,15 @@ impl CoupledStepper for WatchedStepper {
             }
         }
     }
+    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
+        self.inner.save_checkpoint()
+    }
+    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.inner.load_checkpoint(bytes)
+    }
+}
+
+impl ParticleStepper for WatchedStepper {
     fn particle_boundary(&self) -> Vec<[f64; 2]> {
         self.inner.particle_boundary()
     }
@@ -184,12 +194,6 @@ impl CoupledStepper for WatchedStepper {
     }
     fn boundary_velocity(&self) -> Option<Vec<[f64; 2]>> {
         self.inner.boundary_velocity()
-    }
-    fn save_checkpoint(&self) -> Result<Vec<u8>, String> {
-        self.inner.save_checkpoint()
-    }
-    fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
-        self.inner.load_checkpoint(bytes)
     }
     fn write_frame(&self, dir: &Path, index: usize) -> Result<FrameFiles, String> {
         self.inner.write_frame(dir, index)
@@ -245,7 +249,7 @@ impl StudyRun {
 /// Runs `scene` into `dir` (cleared first) with the watch; `fail_attempts` lists window
 /// attempts to fail on purpose (test hook, normally empty).
 pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result<StudyRun, String> {
-    let issues = scene.validate();
+    let issues = crate::system::prepare::issues(scene);
     if !issues.is_empty() {
         return Err(issues
             .iter()
@@ -268,7 +272,7 @@ pub fn run_watched(scene: &Scene, dir: &Path, fail_attempts: &[usize]) -> Result
         quiet: true,
         stop_after_checkpoints: None,
     };
-    let summary = runner::run(scene, &mut stepper, &opts).map_err(|e| match e {
+    let summary = capsule::run(scene, &mut stepper, &opts).map_err(|e| match e {
         runner::RunError::Input(m) | runner::RunError::Failed(m) => m,
         runner::RunError::Interrupted => "interrupted".into(),
         runner::RunError::Signalled(m) => m,
