@@ -57,7 +57,8 @@ pub enum GeometryCoupling {
     /// interface off its end-of-window position by about `Δd · Δd/a` and the second by
     /// `Δd · (Δd/a)²`: one order of dt per pass, so two passes give the second-order step.
     /// (Further passes converge to `Implicit` by about Δd/a each, 0.06 on the default scene:
-    /// five passes to a 1e-4 coupling tolerance.)
+    /// five passes to a 1e-4 coupling tolerance.) Under time error control the coupler runs
+    /// it as `Implicit` (`Coupler::new`, `crate::timestep` "Floors").
     #[default]
     Corrected,
 }

@@ -521,3 +521,34 @@ fn rigid_mode_split_of_the_unlearned_step_matches_monolithic_and_costs_no_more()
         "total iterations split / 0.5 / 0.1: {totals:?}"
     );
 }
+
+/// Under time error control the mesh follows every iteration (`Coupler::new`,
+/// `coupler/src/timestep.rs` "Floors"): corrected geometry runs as implicit (one pass per
+/// window), lagged is refused with a message naming the field.
+#[test]
+fn time_error_control_runs_corrected_as_implicit_and_refuses_lagged() {
+    let m = model();
+    let make = |geometry: GeometryCoupling| {
+        let config = CouplingConfig {
+            scheme: SchemeKind::SerialImplicit,
+            max_iterations: 60,
+            geometry,
+            time_error: Some(coupler::TimeErrorControl::new(1e-2, 2, 1e-7, 1e-3)),
+            ..Default::default()
+        };
+        Coupler::new(
+            config,
+            ParticipantLink::inline_fluid(SyntheticFluid::new(m.clone())),
+            ParticipantLink::inline_solid(SyntheticSolid::new(m.clone())),
+            Box::new(IqnIls::new(IqnIlsConfig::default())),
+        )
+    };
+    match make(GeometryCoupling::Lagged) {
+        Err(CouplingError::Config(msg)) => assert!(msg.contains("`geometry`"), "{msg}"),
+        Err(e) => panic!("lagged under time error control: {e}"),
+        Ok(_) => panic!("lagged under time error control was accepted"),
+    }
+    let mut c = make(GeometryCoupling::Corrected).expect("corrected under time error control");
+    let r = c.advance(1e-5).expect("one window");
+    assert_eq!(r.geometry_passes, 1, "corrected ran {} passes", r.geometry_passes);
+}
