@@ -695,31 +695,55 @@ impl SparseSolver {
         self.pre = None;
         self.symbolic = match self.kind {
             SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => {
-                let ordered = factorize_symbolic_cholesky(
-                    sym,
-                    Side::Lower,
-                    match (&perm_fwd, &perm_inv) {
-                        (Some(f), Some(i)) => {
-                            SymmetricOrdering::Custom(PermRef::new_checked(f, i, n))
-                        }
-                        _ => SymmetricOrdering::Amd,
-                    },
-                    params(),
-                )
-                .map_err(|e| {
-                    LinearSolveError::NotFactorizable(format!("symbolic Cholesky failed: {e:?}"))
-                })?;
-                let pre = if self.prepermute {
-                    Prepermuted::analyse(a.pattern(), &ordered, params())
-                } else {
-                    None
+                // A given permutation: analyse P A Pᵀ in the identity order straight away
+                // (what faer does itself with a custom ordering: the same elimination
+                // tree, column counts and supernodal choice).
+                let direct = match (&perm_fwd, &perm_inv) {
+                    (Some(f), Some(i)) if self.prepermute => {
+                        Prepermuted::analyse(a.pattern(), f, i, params(), None)
+                    }
+                    _ => None,
                 };
-                match pre {
+                match direct {
                     Some((pre, identity)) => {
                         self.pre = Some(pre);
                         Symbolic::Cholesky(identity)
                     }
-                    None => Symbolic::Cholesky(ordered),
+                    None => {
+                        let ordered = factorize_symbolic_cholesky(
+                            sym,
+                            Side::Lower,
+                            match (&perm_fwd, &perm_inv) {
+                                (Some(f), Some(i)) => {
+                                    SymmetricOrdering::Custom(PermRef::new_checked(f, i, n))
+                                }
+                                _ => SymmetricOrdering::Amd,
+                            },
+                            params(),
+                        )
+                        .map_err(|e| {
+                            LinearSolveError::NotFactorizable(format!(
+                                "symbolic Cholesky failed: {e:?}"
+                            ))
+                        })?;
+                        // AMD: faer's ordering (and its flop estimate, which picks the
+                        // storage) comes with this analysis; the prepermuted one is
+                        // checked against it.
+                        let pre = match ordered.perm() {
+                            Some(p) if self.prepermute => {
+                                let (f, i) = p.arrays();
+                                Prepermuted::analyse(a.pattern(), f, i, params(), Some(&ordered))
+                            }
+                            _ => None,
+                        };
+                        match pre {
+                            Some((pre, identity)) => {
+                                self.pre = Some(pre);
+                                Symbolic::Cholesky(identity)
+                            }
+                            None => Symbolic::Cholesky(ordered),
+                        }
+                    }
                 }
             }
             SolverKind::Lu => Symbolic::Lu(
@@ -931,58 +955,56 @@ impl Prepermuted {
         (col_ptr, row_idx, src)
     }
 
-    /// From the symbolic factor `ordered` of a matrix with `pattern` (its own
-    /// permutation): the prepermuted matrix and the symbolic factor of P A Pᵀ in the
-    /// identity order, or `None` when `ordered` has no permutation or the second analysis
-    /// does not reproduce the first's factor (then the caller keeps `ordered`).
+    /// The prepermuted matrix for the elimination order `fwd` (`inv` its inverse) of a
+    /// matrix with `pattern`, and the symbolic factor of P A Pᵀ in the identity order; or
+    /// `None` when that analysis fails or, given the analysis `expected` of the same
+    /// matrix in its own order, does not reproduce its factor (then the caller keeps
+    /// the ordered path).
     fn analyse(
         pattern: &SparsityPattern,
-        ordered: &SymbolicCholesky<usize>,
+        fwd: &[usize],
+        inv: &[usize],
         params: CholeskySymbolicParams<'_>,
+        expected: Option<&SymbolicCholesky<usize>>,
     ) -> Option<(Prepermuted, SymbolicCholesky<usize>)> {
         use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
         use faer::sparse::SymbolicSparseColMatRef;
         let n = pattern.n();
-        let (fwd, inv) = ordered.perm().map(|p| {
-            let (f, i) = p.arrays();
-            (f.to_vec(), i.to_vec())
-        })?;
-        let supernodal = matches!(ordered.raw(), SymbolicCholeskyRaw::Supernodal(_));
-        let side = if supernodal { Side::Lower } else { Side::Upper };
         // faer's symbolic analysis reads the upper triangle in the identity order
-        let upper = if supernodal {
-            Some(Self::permuted_half(pattern, &inv, Side::Upper))
-        } else {
-            None
-        };
-        let (col_ptr, row_idx, src) = Self::permuted_half(pattern, &inv, side);
-        let (ucp, uri) = match &upper {
-            Some((c, r, _)) => (c.as_slice(), r.as_slice()),
-            None => (col_ptr.as_slice(), row_idx.as_slice()),
-        };
+        let upper = Self::permuted_half(pattern, inv, Side::Upper);
         let identity = factorize_symbolic_cholesky(
-            SymbolicSparseColMatRef::new_unsorted_checked(n, n, ucp, None, uri),
+            SymbolicSparseColMatRef::new_unsorted_checked(n, n, &upper.0, None, &upper.1),
             Side::Upper,
             SymmetricOrdering::Identity,
             params,
         )
         .ok()?;
-        let same = identity.len_val() == ordered.len_val()
-            && match (identity.raw(), ordered.raw()) {
-                (SymbolicCholeskyRaw::Supernodal(a), SymbolicCholeskyRaw::Supernodal(b)) => {
-                    a.supernode_begin() == b.supernode_begin()
-                        && a.supernode_end() == b.supernode_end()
-                        && a.col_ptr_for_val() == b.col_ptr_for_val()
-                }
-                (SymbolicCholeskyRaw::Simplicial(a), SymbolicCholeskyRaw::Simplicial(b)) => {
-                    a.col_ptr() == b.col_ptr()
-                }
-                _ => false,
-            };
-        if !same {
-            tracing::debug!(n, "prepermuted analysis differs from the ordered one: not used");
-            return None;
+        let supernodal = matches!(identity.raw(), SymbolicCholeskyRaw::Supernodal(_));
+        if let Some(ordered) = expected {
+            let same = identity.len_val() == ordered.len_val()
+                && match (identity.raw(), ordered.raw()) {
+                    (SymbolicCholeskyRaw::Supernodal(a), SymbolicCholeskyRaw::Supernodal(b)) => {
+                        a.supernode_begin() == b.supernode_begin()
+                            && a.supernode_end() == b.supernode_end()
+                            && a.col_ptr_for_val() == b.col_ptr_for_val()
+                    }
+                    (SymbolicCholeskyRaw::Simplicial(a), SymbolicCholeskyRaw::Simplicial(b)) => {
+                        a.col_ptr() == b.col_ptr()
+                    }
+                    _ => false,
+                };
+            if !same {
+                tracing::debug!(n, "prepermuted analysis differs from the ordered one: not used");
+                return None;
+            }
         }
+        // faer's numeric kernels read the lower (supernodal) or upper (simplicial) triangle
+        let (side, (col_ptr, row_idx, src)) = if supernodal {
+            (Side::Lower, Self::permuted_half(pattern, inv, Side::Lower))
+        } else {
+            (Side::Upper, upper)
+        };
+        let (fwd, inv) = (fwd.to_vec(), inv.to_vec());
         let nnz = src.len();
         Some((
             Prepermuted {
