@@ -335,8 +335,10 @@ pub struct FluidSolverOptions {
     /// depend only on the mesh; the results are the same bits either way). Default off:
     /// on this 2-core machine shared by five jobs (load 13-14) the two threads made the
     /// default fig. 7b bench slower, 59.4 -> 74.4 s wall and 28.9 -> 33.0 s user CPU
-    /// (factorisation 95 -> 130 ms, potential 24 -> 47-72 ms while they overlap); it
-    /// can only pay on a core that is otherwise idle (README "Speed").
+    /// (factorisation 95 -> 130 ms, potential 24 -> 47-72 ms while they overlap); at load
+    /// 6-11 (four interleaved pairs, 40 windows) the median wall time was 21.4 -> 20.4 s,
+    /// inside the noise. It can only pay on a core that is otherwise idle; no quiet
+    /// measurement decided it yet (README "Speed").
     pub overlap_potential: bool,
 }
 
