@@ -8,7 +8,8 @@
 use cases::outputs::files::FolderMode;
 use cases::run::capsule::{run, ParticleStepper};
 use cases::run::runner::{
-    CoupledStepper, FailureKind, RunError, RunOptions, WindowFailure, WindowReport,
+    drive, CoupledStepper, FailureKind, Observation, Probe, RunError, RunOptions, Schedule,
+    WindowFailure, WindowReport,
 };
 use cases::scene::geometry::initial_outline;
 use cases::scene::Scene;
@@ -256,4 +257,68 @@ fn stopped_after_checkpoint_and_resumed_equals_uninterrupted() {
     );
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);
+}
+
+/// A probe that records what the loop shows it (time of the stepper, window, report or not).
+struct Seen(Vec<(f64, usize, bool)>);
+
+impl Probe<Translating> for Seen {
+    fn observe(&mut self, st: &mut Translating, at: &Observation<'_>) -> Result<(), RunError> {
+        // The loop's time is the stepper's, up to the rounding of the sums of the steps (the
+        // loop's own is set to the end time exactly at the end).
+        assert!(
+            (st.t - at.t).abs() < 1e-15,
+            "stepper at {}, loop at {}",
+            st.t,
+            at.t
+        );
+        self.0.push((at.t, at.window, at.report.is_some()));
+        Ok(())
+    }
+    fn save(&self) -> Result<Vec<u8>, String> {
+        Err("no checkpoint".into())
+    }
+    fn load(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Err("no checkpoint".into())
+    }
+}
+
+/// The loop as the Turek–Hron benchmark uses it (`turek_hron.rs`): no run folder, a probe of
+/// its own, whole steps. Every window is exactly the step (bit for bit, the last one too), the
+/// probe sees the start and every accepted window, and a failure is not retried when the
+/// minimum step is the step.
+#[test]
+fn a_probe_of_its_own_sees_every_whole_step_without_a_run_folder() {
+    let s = scene(1e-4, 1e-3, 1e-4, 1e-4);
+    let dt = 0.7e-4;
+    let schedule = Schedule {
+        end: 7.0 * dt,
+        step: dt,
+        min_step: dt,
+        output_times: Vec::new(),
+        checkpoint_every: 0,
+        control: None,
+        whole_steps: true,
+        input: String::new(),
+    };
+    let mut st = Translating::new(&s, [3e-4, 0.0], 1.0);
+    let mut seen = Seen(Vec::new());
+    let sum = drive(&schedule, &mut st, &mut seen, None).unwrap();
+    assert_eq!(sum.windows, 7);
+    assert_eq!(st.attempts, vec![dt; 7]);
+    assert_eq!(seen.0.len(), 8, "{:?}", seen.0);
+    assert_eq!(seen.0[0], (0.0, 0, false));
+    for (k, o) in seen.0.iter().enumerate().skip(1) {
+        assert_eq!((o.1, o.2), (k, true));
+    }
+    assert_eq!(sum.out, std::path::PathBuf::new());
+    // A window above the stepper's limit fails; min_step = step: no retry, one attempt.
+    let mut st = Translating::new(&s, [3e-4, 0.0], 0.5 * dt);
+    let mut seen = Seen(Vec::new());
+    match drive(&schedule, &mut st, &mut seen, None) {
+        Err(RunError::Failed(m)) => assert!(m.contains("synthetic"), "{m}"),
+        other => panic!("expected a failure, got {other:?}"),
+    }
+    assert_eq!(st.attempts, vec![dt]);
+    assert_eq!(seen.0.len(), 1);
 }
