@@ -183,6 +183,9 @@ impl CoupledStepper for WatchedStepper {
     fn load_checkpoint(&mut self, bytes: &[u8]) -> Result<(), String> {
         self.inner.load_checkpoint(bytes)
     }
+    fn min_relative_det_j(&self) -> [f64; 2] {
+        self.inner.min_relative_det_j()
+    }
 }
 
 impl ParticleStepper for WatchedStepper {
