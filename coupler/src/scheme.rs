@@ -27,10 +27,13 @@ use crate::layout::ConvergenceCriterion;
 use crate::timestep::TimeErrorControl;
 use crate::window::{Coupler, Evaluation, WindowRun};
 
-/// Which coupling scheme.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Which coupling scheme (preCICE vocabulary; scene files spell the variants in snake_case:
+/// `serial_implicit`, `parallel_implicit`, `explicit`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SchemeKind {
     /// Gauss–Seidel, fixed point on the interface displacement.
+    #[default]
     SerialImplicit,
     /// Jacobi on stacked displacement + force.
     ParallelImplicit,
@@ -46,6 +49,7 @@ pub enum SchemeKind {
 /// often than `Implicit` (once per pass instead of once per iteration), so that the fluid's
 /// factorisation is reused within a pass.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum GeometryCoupling {
     /// Mesh moved (and the fluid operator rebuilt) at every coupling iteration.
     Implicit,

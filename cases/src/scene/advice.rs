@@ -18,7 +18,7 @@
 //! it is an estimate of the right size.
 
 use crate::scene::{
-    CouplingSchemeKind, InterfaceConditionKind, ParticleShape, Scene, SolidIntegrator,
+    SchemeKind, InterfaceConditionKind, ParticleShape, Scene, SolidIntegrator,
 };
 use coupler::AccelerationKind;
 use std::f64::consts::PI;
@@ -96,7 +96,7 @@ pub fn coupling_warnings(scene: &Scene) -> Vec<String> {
         InterfaceConditionKind::DirichletNeumann => "dirichlet_neumann",
         InterfaceConditionKind::RobinNeumann => "robin_neumann",
     };
-    if scene.coupling.scheme == CouplingSchemeKind::Explicit {
+    if scene.coupling.scheme == SchemeKind::Explicit {
         if let Some((mode, g)) = gains
             .iter()
             .copied()
@@ -119,7 +119,7 @@ pub fn coupling_warnings(scene: &Scene) -> Vec<String> {
         }
     }
     if scene.coupling.acceleration == AccelerationKind::Constant
-        && scene.coupling.scheme != CouplingSchemeKind::Explicit
+        && scene.coupling.scheme != SchemeKind::Explicit
     {
         let w = scene.coupling.initial_relaxation;
         if let Some((mode, g, f)) = gains

@@ -263,39 +263,20 @@ impl TimeStepping {
     }
 }
 
-/// Coupling scheme (preCICE vocabulary).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CouplingSchemeKind {
-    /// Gauss–Seidel: fluid, then solid.
-    #[default]
-    SerialImplicit,
-    /// Jacobi: both at once on the stacked interface vector.
-    ParallelImplicit,
-    /// One pass per window.
-    Explicit,
-}
+/// Coupling scheme (the coupler's type: one name for the concept).
+pub use coupler::SchemeKind;
 
 /// Acceleration of the fixed-point iteration (names and types: the coupler's
 /// `acceleration/kind.rs`).
 pub use coupler::AccelerationKind;
 
-/// Geometry coupling inside a window (see `coupler::GeometryCoupling`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GeometryCoupling {
-    /// Mesh at the window-start interface for the whole window (fluid operator factorised
-    /// once per window); first order in dt.
-    Lagged,
-    /// Mesh moved and fluid operator refactorised every coupling iteration.
-    Implicit,
-    /// Two lagged passes: converge on the window-start mesh, place the mesh at that converged
-    /// interface, converge again on it (two fluid factorisations per window); second order in
-    /// dt like `implicit`. Under `time.tolerance` it runs as `implicit`: the two passes leave
-    /// a geometric error the time-error estimate reads as a floor (`coupler/src/timestep.rs`).
-    #[default]
-    Corrected,
-}
+/// How the fluid mesh follows the interface inside a window (the coupler's type). `lagged`:
+/// the window-start mesh for the whole window, first order in dt; `implicit`: mesh moved and
+/// fluid operator refactorised every coupling iteration; `corrected` (default): two lagged
+/// passes, the mesh placed at the first pass's converged interface, second order in dt like
+/// `implicit`. Under `time.tolerance` `corrected` runs as `implicit`: the two passes leave a
+/// geometric error the time-error estimate reads as a floor (`coupler/src/timestep.rs`).
+pub use coupler::GeometryCoupling;
 
 /// The solid's interface condition (the fluid always takes the interface velocity).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -338,7 +319,7 @@ impl Default for RobinCoefficient {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Coupling {
-    pub scheme: CouplingSchemeKind,
+    pub scheme: SchemeKind,
     pub acceleration: AccelerationKind,
     /// Relaxation of the first iteration (and of constant relaxation), in (0, 1].
     pub initial_relaxation: f64,
@@ -365,7 +346,7 @@ pub struct Coupling {
 impl Default for Coupling {
     fn default() -> Self {
         Coupling {
-            scheme: CouplingSchemeKind::SerialImplicit,
+            scheme: SchemeKind::SerialImplicit,
             acceleration: AccelerationKind::IqnIls,
             initial_relaxation: 0.1,
             max_used_iterations: 100,

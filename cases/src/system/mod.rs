@@ -14,12 +14,12 @@ pub mod prepare;
 use crate::adapters::flat;
 use crate::adapters::fluid::{FluidSide, SharedFluid};
 use crate::adapters::solid::{SharedSolid, SolidSide};
-use crate::scene::{CouplingSchemeKind, GeometryCoupling, Scene};
+use crate::scene::Scene;
 use config::{
     acceleration, flow_bc, fluid_effects, fluid_params, interface_condition, particle_spec, sizing,
     solid_config, time_error_control,
 };
-use coupler::{ConvergenceCriterion, Coupler, CouplingConfig, SchemeKind};
+use coupler::{ConvergenceCriterion, Coupler, CouplingConfig};
 use fem_kernel::meshgen::{self, ChannelSpec};
 use fluid_solver::{ElectricBoundaryConditions, FluidSolver, FluidSolverOptions};
 use mesh_mover::{KernelRemesher, MeshMotion, MeshMotionParams, QualityPolicy, WindowMode};
@@ -113,19 +113,11 @@ pub fn build_with(scene: &Scene, remotes: Remotes) -> Result<Built, String> {
     let solid = Arc::new(Mutex::new(sides.solid));
     let c = &scene.coupling;
     let config = CouplingConfig {
-        scheme: match c.scheme {
-            CouplingSchemeKind::SerialImplicit => SchemeKind::SerialImplicit,
-            CouplingSchemeKind::ParallelImplicit => SchemeKind::ParallelImplicit,
-            CouplingSchemeKind::Explicit => SchemeKind::Explicit,
-        },
+        scheme: c.scheme,
         max_iterations: c.max_iterations,
         displacement_convergence: ConvergenceCriterion::relative_increment(c.relative_tolerance)
             .with_absolute(c.absolute_tolerance),
-        geometry: match c.geometry {
-            GeometryCoupling::Lagged => coupler::GeometryCoupling::Lagged,
-            GeometryCoupling::Implicit => coupler::GeometryCoupling::Implicit,
-            GeometryCoupling::Corrected => coupler::GeometryCoupling::Corrected,
-        },
+        geometry: c.geometry,
         interface_condition: interface_condition(scene),
         time_error: time_error_control(scene),
         ..Default::default()
