@@ -686,7 +686,10 @@ impl HyperelasticSolid {
                 // effective tangent D_iJkL = A_iJkL − p ∂cof_iJ/∂F_kL
                 let mut dmat = tangent;
                 if self.mixed && !mode.mass_only {
-                    dmat.zip_apply(&COFACTOR_DERIVATIVE, |d, c| *d -= pq * c);
+                    // − p ∂cof/∂F: the four non-zero entries of COFACTOR_DERIVATIVE (±1).
+                    for (r, c) in [(0, 3), (1, 2), (2, 1), (3, 0)] {
+                        dmat[(r, c)] -= pq * COFACTOR_DERIVATIVE[(r, c)];
+                    }
                 }
                 for a in 0..6 {
                     for i in 0..2 {
