@@ -10,7 +10,7 @@
 
 use crate::error::{EXIT_FAILED, EXIT_SIGNAL};
 use crate::outputs::files::{read_csv, CHECKPOINT_FILE, RESOLVED_SCENE_FILE};
-use crate::run::runner::{RunError, RunOptions, RunSummary};
+use crate::run::runner::{MeshRecord, RunError, RunOptions, RunSummary};
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -137,24 +137,11 @@ pub fn write_run_summary(
             .filter(|c| !c.is_empty())
             .map(|c| c.iter().sum::<f64>() / c.len() as f64)
     };
-    let table = coupling();
-    let count = |name: &str| {
-        table
-            .as_ref()
-            .and_then(|t| t.column(name))
-            .map(|c| c.iter().filter(|&&x| x > 0.5).count())
-    };
-    let smallest = |name: &str| {
-        table
-            .as_ref()
-            .and_then(|t| t.column(name))
-            .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
-    };
-    let (remeshes, min_det_j_solid, min_det_j_fluid) = (
-        count("remeshed"),
-        smallest("min_det_j_solid"),
-        smallest("min_det_j_fluid"),
-    );
+    let mesh = coupling()
+        .map(|t| MeshRecord::of(&t))
+        .unwrap_or_default();
+    let (remeshes, min_det_j_solid, min_det_j_fluid) =
+        (mesh.remeshes, mesh.min_det_j_solid, mesh.min_det_j_fluid);
     let summary = match result {
         Ok(s) => RunSummaryFile {
             status: RunStatus::Finished,

@@ -303,6 +303,33 @@ pub fn coupling_header() -> Vec<String> {
     h
 }
 
+/// What `coupling.csv` says of the meshes over the windows it holds: the windows that
+/// remeshed and the smallest relative det J of each mesh (`None` where the column is missing
+/// or, for det J, has no value).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MeshRecord {
+    pub remeshes: Option<usize>,
+    pub min_det_j_solid: Option<f64>,
+    pub min_det_j_fluid: Option<f64>,
+}
+
+impl MeshRecord {
+    pub fn of(coupling: &CsvTable) -> MeshRecord {
+        let smallest = |name: &str| {
+            coupling
+                .column(name)
+                .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
+        };
+        MeshRecord {
+            remeshes: coupling
+                .column("remeshed")
+                .map(|c| c.iter().filter(|&&x| x > 0.5).count()),
+            min_det_j_solid: smallest("min_det_j_solid"),
+            min_det_j_fluid: smallest("min_det_j_fluid"),
+        }
+    }
+}
+
 fn coupling_table() -> CsvTable {
     let h = coupling_header();
     let refs: Vec<&str> = h.iter().map(|s| s.as_str()).collect();
@@ -602,17 +629,7 @@ pub fn drive<S: CoupledStepper + ?Sized, P: Probe<S> + ?Sized>(
     } else {
         iters_all.iter().sum::<f64>() / iters_all.len() as f64
     };
-    let smallest = |name: &str| {
-        state
-            .coupling
-            .column(name)
-            .and_then(|c| c.into_iter().filter(|x| x.is_finite()).reduce(f64::min))
-            .unwrap_or(f64::NAN)
-    };
-    let remeshes = state
-        .coupling
-        .column("remeshed")
-        .map_or(0, |c| c.iter().filter(|&&x| x > 0.5).count());
+    let mesh = MeshRecord::of(&state.coupling);
     Ok(RunSummary {
         windows: state.window,
         t_end: state.t,
@@ -622,8 +639,11 @@ pub fn drive<S: CoupledStepper + ?Sized, P: Probe<S> + ?Sized>(
         retried_windows: state.failures,
         rejected_windows: state.rejections,
         mesh_fallbacks: state.mesh_fallbacks,
-        remeshes,
-        min_det_j: [smallest("min_det_j_solid"), smallest("min_det_j_fluid")],
+        remeshes: mesh.remeshes.unwrap_or(0),
+        min_det_j: [
+            mesh.min_det_j_solid.unwrap_or(f64::NAN),
+            mesh.min_det_j_fluid.unwrap_or(f64::NAN),
+        ],
         out: dir.map(Path::to_path_buf).unwrap_or_default(),
     })
 }
