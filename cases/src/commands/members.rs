@@ -131,15 +131,21 @@ pub fn write_run_summary(
     result: &Result<RunSummary, RunError>,
     elapsed: f64,
 ) -> Result<(), String> {
-    let coupling = || read_csv(&dir.join("coupling.csv")).ok();
+    // coupling.csv is read once (a run that stopped has no RunSummary to give these).
+    let coupling = read_csv(&dir.join("coupling.csv")).ok();
     let mean = |t: &crate::outputs::files::CsvTable| {
         t.column("iterations")
             .filter(|c| !c.is_empty())
             .map(|c| c.iter().sum::<f64>() / c.len() as f64)
     };
-    let mesh = coupling()
-        .map(|t| MeshRecord::of(&t))
-        .unwrap_or_default();
+    let last_series_t = || {
+        read_csv(&dir.join("series.csv"))
+            .ok()
+            .and_then(|t| t.column("t"))
+            .and_then(|t| t.last().copied())
+            .unwrap_or(0.0)
+    };
+    let mesh = coupling.as_ref().map(MeshRecord::of).unwrap_or_default();
     let (remeshes, min_det_j_solid, min_det_j_fluid) =
         (mesh.remeshes, mesh.min_det_j_solid, mesh.min_det_j_fluid);
     let summary = match result {
@@ -159,7 +165,7 @@ pub fn write_run_summary(
         },
         Err(RunError::Input(_)) => return Ok(()),
         Err(RunError::Failed(m)) => {
-            let c = coupling();
+            let c = &coupling;
             RunSummaryFile {
                 status: RunStatus::Failed,
                 exit_code: EXIT_FAILED,
@@ -182,17 +188,11 @@ pub fn write_run_summary(
         Err(RunError::Signalled(m)) => RunSummaryFile {
             status: RunStatus::Interrupted,
             exit_code: EXIT_SIGNAL,
-            t_end_s: read_csv(&dir.join("series.csv"))
-                .ok()
-                .and_then(|t| t.column("t"))
-                .and_then(|t| t.last().copied())
-                .unwrap_or(0.0),
+            t_end_s: last_series_t(),
             end_requested_s: scene.time.end,
-            windows: read_csv(&dir.join("coupling.csv"))
-                .ok()
-                .map(|t| t.rows.len()),
+            windows: coupling.as_ref().map(|t| t.rows.len()),
             retried_windows: None,
-            mean_iterations: coupling().as_ref().and_then(mean),
+            mean_iterations: coupling.as_ref().and_then(mean),
             remeshes,
             min_det_j_solid,
             min_det_j_fluid,
@@ -202,11 +202,7 @@ pub fn write_run_summary(
         Err(RunError::Interrupted) => RunSummaryFile {
             status: RunStatus::Interrupted,
             exit_code: EXIT_FAILED,
-            t_end_s: read_csv(&dir.join("series.csv"))
-                .ok()
-                .and_then(|t| t.column("t"))
-                .and_then(|t| t.last().copied())
-                .unwrap_or(0.0),
+            t_end_s: last_series_t(),
             end_requested_s: scene.time.end,
             windows: None,
             retried_windows: None,
