@@ -550,5 +550,9 @@ fn time_error_control_runs_corrected_as_implicit_and_refuses_lagged() {
     }
     let mut c = make(GeometryCoupling::Corrected).expect("corrected under time error control");
     let r = c.advance(1e-5).expect("one window");
-    assert_eq!(r.geometry_passes, 1, "corrected ran {} passes", r.geometry_passes);
+    assert_eq!(
+        r.geometry_passes, 1,
+        "corrected ran {} passes",
+        r.geometry_passes
+    );
 }

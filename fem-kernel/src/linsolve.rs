@@ -994,7 +994,10 @@ impl Prepermuted {
                     _ => false,
                 };
             if !same {
-                tracing::debug!(n, "prepermuted analysis differs from the ordered one: not used");
+                tracing::debug!(
+                    n,
+                    "prepermuted analysis differs from the ordered one: not used"
+                );
                 return None;
             }
         }
@@ -1288,7 +1291,12 @@ impl LinearSolver for SparseSolver {
                 pre.signs.as_slice(),
                 Some(pre.fwd.as_slice()),
             ),
-            None => (a.as_faer(), Side::Lower, self.effective_signs.as_slice(), None),
+            None => (
+                a.as_faer(),
+                Side::Lower,
+                self.effective_signs.as_slice(),
+                None,
+            ),
         };
         match (&self.symbolic, &self.kind) {
             (Symbolic::Cholesky(s), SolverKind::Cholesky) => {

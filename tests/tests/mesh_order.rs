@@ -67,7 +67,10 @@ fn edited(set: &[(&str, Option<&str>)]) -> String {
 
 fn rigid(shape: &[(&str, Option<&str>)]) -> Scene {
     let mut set: Vec<(&str, Option<&str>)> = vec![
-        ("effects", Some(r#"["electric", "electrophoresis", "solid_inertia"]"#)),
+        (
+            "effects",
+            Some(r#"["electric", "electrophoresis", "solid_inertia"]"#),
+        ),
         ("solid.model", Some(r#""rigid""#)),
         ("solid.shear_modulus", None),
     ];
@@ -115,8 +118,17 @@ fn a_circle_converges_at_second_order_the_capsule_at_least_first() {
     let pc = observed_order(uc[0], uc[1], uc[2], 2.0);
     let pk = observed_order(uk[0], uk[1], uk[2], 2.0);
     eprintln!("observed order of U_p: circle {pc:?}, capsule {pk:?}");
-    assert!(pc.is_some_and(|p| p >= 2.0), "circle: order {pc:?} ({uc:?})");
-    assert!(pk.is_some_and(|p| p >= 1.0), "capsule: order {pk:?} ({uk:?})");
+    assert!(
+        pc.is_some_and(|p| p >= 2.0),
+        "circle: order {pc:?} ({uc:?})"
+    );
+    assert!(
+        pk.is_some_and(|p| p >= 1.0),
+        "capsule: order {pk:?} ({uk:?})"
+    );
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
-    assert!(rel(uk[0], uk[2]) <= 1e-2 && rel(uk[1], uk[2]) <= 5e-3, "capsule: {uk:?}");
+    assert!(
+        rel(uk[0], uk[2]) <= 1e-2 && rel(uk[1], uk[2]) <= 5e-3,
+        "capsule: {uk:?}"
+    );
 }

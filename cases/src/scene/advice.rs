@@ -17,9 +17,7 @@
 //! translation 0.28, rotation 0.66, first bending mode 1.12, in units of μ/a); for other shapes
 //! it is an estimate of the right size.
 
-use crate::scene::{
-    SchemeKind, InterfaceConditionKind, ParticleShape, Scene, SolidIntegrator,
-};
+use crate::scene::{InterfaceConditionKind, ParticleShape, Scene, SchemeKind, SolidIntegrator};
 use coupler::AccelerationKind;
 use std::f64::consts::PI;
 

@@ -149,7 +149,6 @@ impl Scene {
         self.mesh.far_spacing.unwrap_or(self.channel.height / 12.0)
     }
 
-
     /// Sets a dotted key (e.g. `solid.shear_modulus`) from a TOML literal (or bare string) and
     /// re-parses; used by `ekfsi sweep --vary`.
     pub fn with_value(&self, key: &str, literal: &str) -> Result<Scene, String> {
