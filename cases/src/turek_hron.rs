@@ -627,8 +627,11 @@ struct SampleProbe {
     quiet: bool,
     /// Windows between two progress lines (and flushes of the file).
     report_every: usize,
-    /// Windows of the run (for the progress line).
+    /// Windows of the run (for the progress line): those of a resumed start plus the ones
+    /// of `dt` from there to `end` (recomputed by `load`, as a `--from` may change dt).
     steps: usize,
+    /// The run's end time and step (s), for `steps` after a resume.
+    end_and_dt: (f64, f64),
     /// The start of the run (for the progress line).
     t0: Instant,
     /// A sample that could not be taken (non-finite): the run stops there.
@@ -641,10 +644,11 @@ impl SampleProbe {
     fn new(
         csv_path: Option<PathBuf>,
         quiet: bool,
-        steps: usize,
+        (end, dt): (f64, f64),
         report_every: usize,
         t0: Instant,
     ) -> Self {
+        let steps = windows_to(0.0, end, dt);
         SampleProbe {
             samples: Vec::with_capacity(steps),
             csv_path,
@@ -652,6 +656,7 @@ impl SampleProbe {
             quiet,
             report_every,
             steps,
+            end_and_dt: (end, dt),
             t0,
             failure: None,
             io_error: None,
@@ -704,6 +709,16 @@ impl SampleProbe {
     }
 }
 
+/// Whole windows of `dt` from `t` to (the rounded) `end` (s), at least one from the start.
+fn windows_to(t: f64, end: f64, dt: f64) -> usize {
+    let n = ((end - t) / dt).round().max(0.0) as usize;
+    if t == 0.0 {
+        n.max(1)
+    } else {
+        n
+    }
+}
+
 impl Probe<TurekHronRun> for SampleProbe {
     fn observe(&mut self, run: &mut TurekHronRun, at: &Observation<'_>) -> Result<(), RunError> {
         let Some(report) = at.report else {
@@ -745,6 +760,9 @@ impl Probe<TurekHronRun> for SampleProbe {
     fn load(&mut self, bytes: &[u8]) -> Result<(), String> {
         (self.samples, _) = bincode::serde::decode_from_slice(bytes, bincode::config::standard())
             .map_err(|e| format!("benchmark samples: {e}"))?;
+        let (end, dt) = self.end_and_dt;
+        let t = self.samples.last().map_or(0.0, |s| s.time);
+        self.steps = self.samples.len() + windows_to(t, end, dt);
         self.rewrite_csv()
             .map_err(|e| format!("series.csv after the resume: {e}"))
     }
@@ -833,7 +851,7 @@ pub fn solve_fsi1_with(options: TurekHronOptions) -> Result<SteadyResult, String
     }
     let mut run = TurekHronRun::new(options)?;
     // The one steady window (its dt = 1 s only labels it).
-    let mut probe = SampleProbe::new(None, true, 1, 1, t0);
+    let mut probe = SampleProbe::new(None, true, (1.0, 1.0), 1, t0);
     let failure = run_windows(&mut run, &mut probe, 1.0, 1.0, None, 0)?;
     let (fluid_nodes, solid_nodes, _) = run.sizes();
     run.coupler.shutdown();
@@ -1036,9 +1054,8 @@ pub fn run_unsteady_in(
     }
     // opened by the probe once the loop has prepared (or resumed) the folder
     let csv = folder.map(|f| f.out.join("series.csv"));
-    let steps = (end / dt).round().max(1.0) as usize;
     let report_every = ((0.05 / dt).round() as usize).max(1);
-    let mut probe = SampleProbe::new(csv, quiet, steps, report_every, t0);
+    let mut probe = SampleProbe::new(csv, quiet, (end, dt), report_every, t0);
     if let Some(f) = folder.filter(|f| f.keep_checkpoints) {
         probe.keep_in = Some(f.out.clone());
     }
@@ -1047,7 +1064,7 @@ pub fn run_unsteady_in(
     let failure = run_windows(
         &mut run,
         &mut probe,
-        steps as f64 * dt,
+        windows_to(0.0, end, dt) as f64 * dt,
         dt,
         run_options.as_ref(),
         checkpoint_every,

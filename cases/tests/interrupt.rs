@@ -130,7 +130,7 @@ fn sigterm_stops_like_sigint() {
 /// `ekfsi benchmark fsi3 --out DIR` (coarsest mesh, 1 s = 200 windows, far more than the few
 /// before the signal) sent SIGINT after its first progress line (window 10): it stops at a window boundary with
 /// `checkpoint.bin` and exits 130 naming the signal and `--resume`, as `ekfsi run` does (it
-/// exited 1, "the run stopped early", before).
+/// exited 1, "the run stopped early", before), and its `ekfsi.log` holds the set-up.
 #[test]
 fn benchmark_sigint_exits_130_with_a_checkpoint() {
     let dir = scratch("benchmark-sigint");
@@ -181,5 +181,8 @@ fn benchmark_sigint_exits_130_with_a_checkpoint() {
         !lines.iter().any(|l| l.contains("(200/200)")),
         "stopped before the end: {lines:?}"
     );
+    // The run folder's log holds the set-up and the stop, as `ekfsi run`'s does.
+    let log = std::fs::read_to_string(dir.join("b/ekfsi.log")).expect("b/ekfsi.log");
+    assert!(log.contains("meshed Turek–Hron benchmark"), "{log}");
     let _ = std::fs::remove_dir_all(&dir);
 }

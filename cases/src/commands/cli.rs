@@ -274,7 +274,8 @@ fn init_tracing(verbose: u8, run_log: bool) {
         .with_writer(std::io::stderr)
         .with_target(false)
         .with_filter(filter);
-    // `ekfsi run`: the run folder's ekfsi.log at info (-v debug, -vv trace), see runlog.rs.
+    // `ekfsi run` and `ekfsi benchmark`: the run folder's ekfsi.log at info (-v debug, -vv
+    // trace), see runlog.rs.
     let file_layer = run_log.then(|| {
         let level = match verbose {
             0 => tracing_subscriber::filter::LevelFilter::INFO,
@@ -343,7 +344,10 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    init_tracing(cli.verbose, matches!(cli.command, Command::Run { .. }));
+    init_tracing(
+        cli.verbose,
+        matches!(cli.command, Command::Run { .. } | Command::Benchmark(_)),
+    );
     match command(cli.command) {
         Ok(()) => 0,
         Err(e) => report_error(&e),
