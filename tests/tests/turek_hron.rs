@@ -381,4 +381,15 @@ fn fsi3_against_the_paper() {
         rel(drag.mean, reference::FSI3_DRAG.0).abs() < 2.5e-3,
         "drag mean {drag:?}"
     );
+    // One limit cycle: drag and u_x(A) oscillate at twice the lift's frequency (measured
+    // 1.9990 and 1.9993 times it). The paper's 10.9 and 5.3 Hz (ratio 2.057) cannot both
+    // be met to 1 %.
+    let lift = s.lift.unwrap();
+    for (name, o) in [("drag", drag), ("u_x(A)", s.ux_a.unwrap())] {
+        let ratio = o.frequency / lift.frequency;
+        assert!(
+            (ratio - 2.0).abs() < 0.01,
+            "{name} at {ratio:.4} × the lift frequency"
+        );
+    }
 }
