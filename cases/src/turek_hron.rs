@@ -220,22 +220,17 @@ impl TurekHronOptions {
     }
 
     /// What a checkpoint must agree on to be resumed (the run folder's `scene.resolved.toml`,
-    /// hashed into `checkpoint.bin`): case, mesh, ramp and coupling. The step, the end time,
-    /// the analysis start and the solid integrator are left out, so a checkpointed run can go
-    /// on at another dt, further, or with the other solid integrator (Newmark and BDF2 keep
-    /// the same levels: u, v, a and the previous u, v and step; the held tangent is
-    /// refactorised when its mass coefficient differs).
+    /// hashed into `checkpoint.bin`): case, mesh and ramp, the problem itself. How it is
+    /// solved is left out: the step, the end time, the analysis start, the solid integrator
+    /// and the coupling's tolerance and iteration cap, so a checkpointed run can go on at
+    /// another dt, further, with the other solid integrator (Newmark and BDF2 keep the same
+    /// levels: u, v, a and the previous u, v and step; the held tangent is refactorised when
+    /// its mass coefficient differs) or to another coupling tolerance.
     pub fn resume_key(&self) -> String {
         format!(
             "# ekfsi benchmark (Turek–Hron): what a checkpoint of this run is resumed against\n\
-             case = \"{:?}\"\nresolution = {:e}\nsizing = \"{:?}\"\nramp_time = {:e}\n\
-             coupling_tolerance = {:e}\nmax_coupling_iterations = {}\n",
-            self.case,
-            self.resolution,
-            self.sizing,
-            self.ramp_time,
-            self.coupling_tolerance,
-            self.max_coupling_iterations,
+             case = \"{:?}\"\nresolution = {:e}\nsizing = \"{:?}\"\nramp_time = {:e}\n",
+            self.case, self.resolution, self.sizing, self.ramp_time,
         )
     }
 
@@ -1227,6 +1222,10 @@ pub struct BenchmarkArgs {
     /// Solid time integrator of fsi2/fsi3: bdf2 (default) or newmark (average acceleration).
     #[arg(long)]
     pub solid_integrator: Option<String>,
+    /// Coupling tolerance of fsi2/fsi3: the interface displacement residual relative to the
+    /// window's increment (default 1e-3); like --dt it may change on --resume / --from.
+    #[arg(long)]
+    pub coupling_tolerance: Option<f64>,
 }
 
 /// `ekfsi benchmark CASE`: FSI1 prints the steady comparison; FSI2/3 run with progress,
@@ -1247,6 +1246,14 @@ pub fn benchmark_command(args: &BenchmarkArgs) -> Result<(), CommandError> {
     }
     if let Some(a) = args.analyse_from {
         options.analysis_start = a;
+    }
+    if let Some(tol) = args.coupling_tolerance {
+        if case.is_steady() {
+            return Err(CommandError::input(
+                "--coupling-tolerance is for the unsteady cases (fsi2, fsi3); fsi1 converges its one window to 1e-8",
+            ));
+        }
+        options.coupling_tolerance = tol;
     }
     if let Some(i) = &args.solid_integrator {
         options.solid_integrator = match i.to_ascii_lowercase().as_str() {

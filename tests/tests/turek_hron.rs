@@ -230,9 +230,9 @@ fn fsi3_periodic_oscillation_coarse() {
 /// where the uninterrupted run does (series.csv identical: the solvers' states, the coupler's
 /// quasi-Newton history and the samples so far are in the checkpoint, nothing is replayed);
 /// started at another dt it goes on with windows of that dt from the checkpoint's time, and
-/// with the other solid integrator (Newmark) it goes on too; a checkpoint of another mesh is
-/// refused. FSI3 start-up on the coarsest mesh (resolution 1),
-/// a few seconds.
+/// with the other solid integrator (Newmark) it goes on too, and to a tighter coupling
+/// tolerance with more iterations; a checkpoint of another mesh is refused. FSI3 start-up
+/// on the coarsest mesh (resolution 1), a few seconds.
 #[test]
 fn fsi3_checkpoint_resumes_bit_for_bit_and_at_another_dt() {
     use cases::outputs::files::FolderMode;
@@ -297,6 +297,19 @@ fn fsi3_checkpoint_resumes_bit_for_bit_and_at_another_dt() {
     assert_eq!(other.samples.len(), 6);
     assert_eq!(&other.samples[..4], &straight.samples[..4]);
     assert_ne!(other.samples[5], straight.samples[5]);
+    // a tighter coupling tolerance from the same state (how it is solved, not what)
+    let tighter = run_unsteady_in(
+        TurekHronOptions {
+            coupling_tolerance: 1e-6,
+            ..opts(5e-3, 0.03, 1.0)
+        },
+        Some(&folder("f", Some(ck.clone()), 0)),
+        true,
+    )
+    .unwrap();
+    assert!(tighter.failure.is_none(), "{:?}", tighter.failure);
+    assert_eq!(&tighter.samples[..4], &straight.samples[..4]);
+    assert!(tighter.samples[4].iterations > straight.samples[4].iterations);
     // a checkpoint of another mesh is refused (no window runs)
     let e =
         run_unsteady_in(opts(5e-3, 0.03, 1.5), Some(&folder("d", Some(ck), 0)), true).unwrap_err();
