@@ -337,10 +337,11 @@ fn fsi3_checkpoint_resumes_bit_for_bit_and_at_another_dt() {
 /// **This misses issue 13's target** (amplitudes within 2 %, frequencies within 1 %): only
 /// the u_y(A) amplitude and the drag mean are within it. The bounds below are the measured
 /// errors rounded up, i.e. this mesh's accuracy, not the benchmark's; and that drag and u_x(A)
-/// oscillate at twice the lift's frequency (one limit cycle). What is left is the
-/// mesh, not the step: from this run's state at t = 5 s, dt = 2.5 ms gives u_y(A) ±34.51 mm
-/// at 5.423 Hz, drag ±25.03, lift ±158.3 N/m (amplitudes change by < 1 %, the frequency by
-/// +0.6 %); the mesh step is in the README ("Turek–Hron FSI3 against the paper").
+/// oscillate at twice the lift's frequency (one limit cycle). What is left is neither the
+/// step nor the mesh: from this run's state at t = 5 s, dt = 2.5 ms at coupling tolerance 1e-5
+/// gives u_y(A) ±34.51 mm at 5.423 Hz, drag ±24.90, lift ±156.9 N/m (amplitudes +0.4 to
+/// +0.6 %, frequency +0.6 %), and resolutions 2, 2.5 and 3 agree to 0.3–2 % (README
+/// "Turek–Hron FSI3 against the paper").
 #[test]
 #[ignore = "FSI3 to t = 6 s at resolution 1.5: about 15 minutes on 2 cores"]
 fn fsi3_against_the_paper() {
