@@ -187,7 +187,7 @@ pub struct TurekHronOptions {
 }
 
 impl TurekHronOptions {
-    /// Defaults of a case: resolution 1.5; FSI1 tolerance 1e-8 (one window); FSI2/3
+    /// Defaults of a case: resolution 1.5; FSI1 tolerance 1e-6 (one window); FSI2/3
     /// dt = 5 ms (FSI2: 10 ms), end 10 s (FSI2: 15 s), tolerance 1e-3, solid BDF2.
     ///
     /// BDF2, not Newmark: the fluid's no-slip velocity on the flag is the solid integrator's
@@ -1222,8 +1222,9 @@ pub struct BenchmarkArgs {
     /// Solid time integrator of fsi2/fsi3: bdf2 (default) or newmark (average acceleration).
     #[arg(long)]
     pub solid_integrator: Option<String>,
-    /// Coupling tolerance of fsi2/fsi3: the interface displacement residual relative to the
-    /// window's increment (default 1e-3); like --dt it may change on --resume / --from.
+    /// Coupling tolerance: the interface displacement residual relative to the window's
+    /// increment (default 1e-6 for fsi1, 1e-3 for fsi2/fsi3); like --dt it may change on
+    /// --resume / --from.
     #[arg(long)]
     pub coupling_tolerance: Option<f64>,
 }
@@ -1248,11 +1249,6 @@ pub fn benchmark_command(args: &BenchmarkArgs) -> Result<(), CommandError> {
         options.analysis_start = a;
     }
     if let Some(tol) = args.coupling_tolerance {
-        if case.is_steady() {
-            return Err(CommandError::input(
-                "--coupling-tolerance is for the unsteady cases (fsi2, fsi3); fsi1 converges its one window to 1e-8",
-            ));
-        }
         options.coupling_tolerance = tol;
     }
     if let Some(i) = &args.solid_integrator {
@@ -1278,7 +1274,7 @@ pub fn benchmark_command(args: &BenchmarkArgs) -> Result<(), CommandError> {
         ));
     }
     if case.is_steady() {
-        return match solve_fsi1(options.resolution) {
+        return match solve_fsi1_with(options.clone()) {
             Ok(r) => {
                 let s = r.sample;
                 let rel = |a: f64, b: f64| 100.0 * (a / b - 1.0);

@@ -29,6 +29,18 @@ fn signal(pid: u32, name: &str) {
     assert!(st.success());
 }
 
+/// `ekfsi ARGS` started in `dir` (no RUST_LOG, stdout and stderr piped), to be signalled.
+fn spawn_ekfsi(args: &[&str], dir: &Path) -> std::process::Child {
+    Command::new(EKFSI)
+        .args(args)
+        .current_dir(dir)
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// The `file="…"` entries of a PVD index, in order.
 fn pvd_files(path: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap();
@@ -49,14 +61,7 @@ fn interrupted_run(sig: &str, name: &str) {
     // 30 windows of 2e-4 s, a frame per window, a checkpoint every 25 windows (not reached
     // before the signal: the signal's own checkpoint is the one resumed).
     std::fs::write(dir.join("s.toml"), quick_scene(false, 30, 25)).unwrap();
-    let mut child = Command::new(EKFSI)
-        .args(["run", "s.toml", "--out", "r", "--quiet"])
-        .current_dir(&dir)
-        .env_remove("RUST_LOG")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_ekfsi(&["run", "s.toml", "--out", "r", "--quiet"], &dir);
     wait_for(
         &dir.join("r/vtu/fluid_00003.vtu"),
         &mut child,
@@ -134,8 +139,8 @@ fn sigterm_stops_like_sigint() {
 #[test]
 fn benchmark_sigint_exits_130_with_a_checkpoint() {
     let dir = scratch("benchmark-sigint");
-    let mut child = Command::new(EKFSI)
-        .args([
+    let mut child = spawn_ekfsi(
+        &[
             "benchmark",
             "fsi3",
             "--resolution",
@@ -144,13 +149,9 @@ fn benchmark_sigint_exits_130_with_a_checkpoint() {
             "1.0",
             "--out",
             "b",
-        ])
-        .current_dir(&dir)
-        .env_remove("RUST_LOG")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+        &dir,
+    );
     // The progress lines on stderr: the first comes after window 10.
     let stderr = child.stderr.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();

@@ -421,9 +421,11 @@ pub struct SparseSolver {
     work_r: Vec<f64>,
     work_b: Vec<f64>,
     work_t: Vec<f64>,
-    /// GMRES basis and preconditioned directions of [`SparseSolver::solve_with_held_factor`].
+    /// GMRES basis, preconditioned directions and row scales of
+    /// [`SparseSolver::solve_with_held_factor`].
     krylov_v: Vec<f64>,
     krylov_z: Vec<f64>,
+    krylov_scale: Vec<f64>,
     effective_signs: Vec<i8>,
     timings: SolveTimings,
     last_report: SolveReport,
@@ -470,6 +472,7 @@ impl SparseSolver {
             work_t: Vec::new(),
             krylov_v: Vec::new(),
             krylov_z: Vec::new(),
+            krylov_scale: Vec::new(),
             effective_signs: Vec::new(),
             timings: SolveTimings::default(),
             last_report: SolveReport {
@@ -676,6 +679,7 @@ impl SparseSolver {
         let mut t_abs = std::mem::take(&mut self.work_t);
         let mut vs = std::mem::take(&mut self.krylov_v);
         let mut zs = std::mem::take(&mut self.krylov_z);
+        let mut scale = std::mem::take(&mut self.krylov_scale);
         b.clear();
         b.extend_from_slice(rhs);
         x.clear();
@@ -700,7 +704,7 @@ impl SparseSolver {
         zs.resize(m * n, 0.0);
         let mut h = vec![0.0; (m + 1) * m];
         let (mut cs, mut sn, mut g) = (vec![0.0; m], vec![0.0; m], vec![0.0; m + 1]);
-        let mut scale = vec![0.0; n];
+        scale.resize(n, 0.0);
         while omega.is_finite() && omega > target && its < max_iterations {
             // GMRES on the rows scaled by their backward-error denominators
             // s = (|A||x| + |b|)ᵢ: it minimises ‖S⁻¹ r‖₂ ≥ maxᵢ |rᵢ|/sᵢ, so rows of small
@@ -803,6 +807,7 @@ impl SparseSolver {
         self.work_t = t_abs;
         self.krylov_v = vs;
         self.krylov_z = zs;
+        self.krylov_scale = scale;
         self.timings.solve += t.elapsed().as_secs_f64();
         self.timings.n_solve += 1;
         let report = HeldFactorReport {

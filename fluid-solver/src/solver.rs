@@ -1191,6 +1191,17 @@ impl FluidSolver {
         }
     }
 
+    /// The Stokes LDLᵀ of `a_bc` for `key` (geometry version, mass coefficient), held for
+    /// the rest of the window: later geometries may precondition with it
+    /// (`solve_with_held_factor`), measured against its coordinates (`shift_from_factor`).
+    fn factorize_stokes(&mut self, key: (u64, u64)) -> Result<(), FluidError> {
+        self.factorize(false)?;
+        self.stokes_factor_key = Some(key);
+        self.factor_of_this_window = true;
+        self.factor_coords.clone_from(&self.coords);
+        Ok(())
+    }
+
     fn factorize(&mut self, lu: bool) -> Result<(), FluidError> {
         let t0 = Instant::now();
         let r = if lu {
@@ -1340,8 +1351,8 @@ impl FluidSolver {
                 backward_error = report.backward_error,
                 "held Stokes factor too far from this geometry: refactorising"
             );
-            self.factorize(false)?;
-            self.stokes_factor_key = self.matrix_key;
+            let key = self.matrix_key.expect("a held solve follows an assembly");
+            self.factorize_stokes(key)?;
             return self.back_substitute(false, rhs);
         }
         self.timings.n_solves += 1;
@@ -1385,10 +1396,7 @@ impl FluidSolver {
             }
             if !hold {
                 debug!(shift, "geometry factorised");
-                self.factorize(false)?;
-                self.stokes_factor_key = Some(key);
-                self.factor_of_this_window = true;
-                self.factor_coords.clone_from(&self.coords);
+                self.factorize_stokes(key)?;
             }
             self.matrix_key = Some(key);
             self.rhs_key = Some(rhs_key);
@@ -1518,8 +1526,7 @@ impl FluidSolver {
             match self.ns_precond {
                 NsPreconditioner::Stokes => {
                     if self.stokes_factor_key != Some(key) {
-                        self.factorize(false)?;
-                        self.stokes_factor_key = Some(key);
+                        self.factorize_stokes(key)?;
                         fresh = true;
                     }
                     self.correct(false, &mut r)?;

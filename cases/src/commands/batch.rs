@@ -463,7 +463,7 @@ pub fn run_local(
     let at_once = jobs.min(which.len());
     crate::system::CONCURRENT_RUNS.fetch_add(at_once, std::sync::atomic::Ordering::SeqCst);
     std::thread::scope(|s| {
-        for _ in 0..jobs.min(which.len()) {
+        for _ in 0..at_once {
             s.spawn(|| loop {
                 let w = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 let Some(&i) = which.get(w) else {
