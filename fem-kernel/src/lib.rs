@@ -2,6 +2,7 @@
 //!
 //! | module | what it holds |
 //! |---|---|
+//! | [`alloc`] | [`alloc::HugePageAllocator`]: the system allocator with large blocks in transparent huge pages, for binaries to opt in |
 //! | [`bdf`] | variable-step BDF1/BDF2 coefficients and the start rule, shared by the fluid, mesh and solid time derivatives |
 //! | [`mesh`] | [`mesh::TriMesh`]: P2 (6-node, isoparametric) triangles, vertex-first numbering, named boundary parts |
 //! | [`meshgen`] | mesh generation: channel ± particle (spade constrained Delaunay, P2 on-curve boundary, interface map, mirror symmetry, remeshing), general loops, structured meshes |
@@ -19,6 +20,7 @@
 //!
 //! Nothing here knows about fluids, solids or coupling.
 
+pub mod alloc;
 pub mod bdf;
 pub mod element;
 pub mod gmsh;

@@ -85,7 +85,11 @@ impl std::error::Error for LinearSolveError {}
 /// Time spent per phase, seconds, accumulated over the solver's life.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SolveTimings {
+    /// Ordering + symbolic analysis (on another thread when started by
+    /// [`SparseSolver::analyse_in_background`]).
     pub symbolic: f64,
+    /// Time a factorisation waited for a background analysis to finish.
+    pub analysis_wait: f64,
     pub numeric: f64,
     pub solve: f64,
     pub n_symbolic: usize,
@@ -339,6 +343,14 @@ pub fn grouped_amd_ordering(
     Ok(fwd)
 }
 
+/// The faer parallelism of a numeric factorisation of an `n × n` matrix of `kind`.
+fn factor_par(par: Parallelism, kind: &SolverKind, n: usize) -> Par {
+    match (par, kind) {
+        (Parallelism::Auto { .. }, SolverKind::Lu) => Par::Seq,
+        (p, _) => p.for_factorization(n),
+    }
+}
+
 /// Inverse of a permutation of `0..n`, or an error naming the defect.
 fn inverse_permutation(fwd: &[usize], n: usize) -> Result<Vec<usize>, LinearSolveError> {
     if fwd.len() != n {
@@ -363,6 +375,181 @@ enum Symbolic {
     None,
     Cholesky(SymbolicCholesky<usize>),
     Lu(SymbolicLu<usize>),
+}
+
+/// What an analysis depends on: the solver's kind, ordering and storage choices (a copy,
+/// so that [`SparseSolver::analyse_in_background`] can run it on another thread).
+#[derive(Clone)]
+struct AnalysisRecipe {
+    kind: SolverKind,
+    ordering: FillOrdering,
+    storage: FactorStorage,
+    prepermute: bool,
+    par: Parallelism,
+}
+
+/// Buffers an analysis sizes: the factor's values and faer's factor and solve scratch
+/// (reused when big enough).
+#[derive(Default)]
+struct AnalysisBuffers {
+    l_values: Vec<f64>,
+    factor_buf: Option<(MemBuffer, usize)>,
+    solve_buf: Option<(MemBuffer, usize)>,
+}
+
+/// The ordering and symbolic factor of one pattern, with its buffers sized.
+struct Analysis {
+    pattern: Arc<SparsityPattern>,
+    symbolic: Symbolic,
+    pre: Option<Prepermuted>,
+    buffers: AnalysisBuffers,
+    /// Wall time of the analysis, s.
+    seconds: f64,
+}
+
+/// An analysis running on its own thread for `pattern`.
+struct PendingAnalysis {
+    pattern: Arc<SparsityPattern>,
+    handle: std::thread::JoinHandle<Result<Analysis, LinearSolveError>>,
+}
+
+impl AnalysisRecipe {
+    fn analyse(
+        &self,
+        pattern: Arc<SparsityPattern>,
+        mut buffers: AnalysisBuffers,
+    ) -> Result<Analysis, LinearSolveError> {
+        let t = Instant::now();
+        let n = pattern.n();
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            n,
+            n,
+            pattern.col_ptr(),
+            None,
+            pattern.row_idx(),
+        );
+        let perm_fwd = match &self.ordering {
+            FillOrdering::Amd => None,
+            FillOrdering::Custom { fwd } => Some(fwd.clone()),
+            FillOrdering::GroupedAmd { group_of_dof } => Some(grouped_amd_ordering(
+                &pattern,
+                group_of_dof,
+                match &self.kind {
+                    SolverKind::SignedLdlt { signs } => Some(signs.as_slice()),
+                    _ => None,
+                },
+            )?),
+        };
+        let perm_inv = match &perm_fwd {
+            Some(fwd) => Some(inverse_permutation(fwd, n)?),
+            None => None,
+        };
+        let threshold = match (self.storage, &self.kind) {
+            (FactorStorage::Auto, _) => SupernodalThreshold::AUTO,
+            (FactorStorage::Simplicial, _) => SupernodalThreshold::FORCE_SIMPLICIAL,
+            (FactorStorage::Supernodal, _) => SupernodalThreshold::FORCE_SUPERNODAL,
+            // SPD: supernodal is faster on every P2 matrix measured
+            // (potential, n = 9980: numeric 14.4 → 8.0 ms).
+            (_, SolverKind::Cholesky) => SupernodalThreshold::FORCE_SUPERNODAL,
+            // Sign-regularised LDLᵀ: keep faer's choice; forcing
+            // supernodal on the 6.4k-dof mixed solid tangent halved
+            // its numeric time but made the refined solve miss the
+            // accuracy check more often (55 LU fallbacks in 5 windows).
+            _ => SupernodalThreshold::AUTO,
+        };
+        let params = || CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: threshold,
+            ..Default::default()
+        };
+        let mut pre = None;
+        let symbolic = match self.kind {
+            SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => {
+                // A given permutation: analyse P A Pᵀ in the identity order straight away
+                // (what faer does itself with a custom ordering: the same elimination
+                // tree, column counts and supernodal choice).
+                let direct = match (&perm_fwd, &perm_inv) {
+                    (Some(f), Some(i)) if self.prepermute => {
+                        Prepermuted::analyse(&pattern, f, i, params(), None)
+                    }
+                    _ => None,
+                };
+                match direct {
+                    Some((p, identity)) => {
+                        pre = Some(p);
+                        Symbolic::Cholesky(identity)
+                    }
+                    None => {
+                        let ordered = factorize_symbolic_cholesky(
+                            sym,
+                            Side::Lower,
+                            match (&perm_fwd, &perm_inv) {
+                                (Some(f), Some(i)) => {
+                                    SymmetricOrdering::Custom(PermRef::new_checked(f, i, n))
+                                }
+                                _ => SymmetricOrdering::Amd,
+                            },
+                            params(),
+                        )
+                        .map_err(|e| {
+                            LinearSolveError::NotFactorizable(format!(
+                                "symbolic Cholesky failed: {e:?}"
+                            ))
+                        })?;
+                        // AMD: faer's ordering (and its flop estimate, which picks the
+                        // storage) comes with this analysis; the prepermuted one is
+                        // checked against it.
+                        let direct = match ordered.perm() {
+                            Some(p) if self.prepermute => {
+                                let (f, i) = p.arrays();
+                                Prepermuted::analyse(&pattern, f, i, params(), Some(&ordered))
+                            }
+                            _ => None,
+                        };
+                        match direct {
+                            Some((p, identity)) => {
+                                pre = Some(p);
+                                Symbolic::Cholesky(identity)
+                            }
+                            None => Symbolic::Cholesky(ordered),
+                        }
+                    }
+                }
+            }
+            SolverKind::Lu => Symbolic::Lu(
+                factorize_symbolic_lu(sym, LuSymbolicParams::default()).map_err(|e| {
+                    LinearSolveError::NotFactorizable(format!("symbolic LU failed: {e:?}"))
+                })?,
+            ),
+        };
+        let (par, spar) = (factor_par(self.par, &self.kind, n), self.par.for_solve());
+        let (freq, sreq) = match &symbolic {
+            Symbolic::Cholesky(s) => {
+                buffers.l_values.clear();
+                buffers.l_values.resize(s.len_val(), 0.0);
+                let f = match self.kind {
+                    SolverKind::Cholesky => {
+                        s.factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                    }
+                    _ => s.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+                };
+                (f, s.solve_in_place_scratch::<f64>(1, spar))
+            }
+            Symbolic::Lu(s) => (
+                s.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
+                s.solve_in_place_scratch::<f64>(1, spar),
+            ),
+            Symbolic::None => unreachable!("symbolic analysis just set"),
+        };
+        SparseSolver::ensure_buf(&mut buffers.factor_buf, freq)?;
+        SparseSolver::ensure_buf(&mut buffers.solve_buf, sreq)?;
+        Ok(Analysis {
+            pattern,
+            symbolic,
+            pre,
+            buffers,
+            seconds: t.elapsed().as_secs_f64(),
+        })
+    }
 }
 
 /// Sparse direct solver over faer 0.24 (see the module docs).
@@ -405,6 +592,8 @@ pub struct SparseSolver {
     /// Dofs whose pivot the last signed LDLᵀ replaced by ±δ (empty for the other kinds).
     regularized_pivots: Vec<usize>,
     pattern: Option<Arc<SparsityPattern>>,
+    /// An analysis running in the background ([`SparseSolver::analyse_in_background`]).
+    pending: Option<PendingAnalysis>,
     symbolic: Symbolic,
     /// Cholesky/LDLᵀ: the matrix in elimination order (see [`Prepermuted`]); `None` for
     /// LU and before the first analysis.
@@ -458,6 +647,7 @@ impl SparseSolver {
             verified_steps: None,
             regularized_pivots: Vec::new(),
             pattern: None,
+            pending: None,
             symbolic: Symbolic::None,
             pre: None,
             prepermute: true,
@@ -519,6 +709,7 @@ impl SparseSolver {
     pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
         self.ordering = ordering;
         self.pattern = None;
+        self.cancel_background_analysis();
         self
     }
 
@@ -545,6 +736,7 @@ impl SparseSolver {
     pub fn with_factor_storage(mut self, storage: FactorStorage) -> Self {
         self.storage = storage;
         self.pattern = None;
+        self.cancel_background_analysis();
         self
     }
 
@@ -867,139 +1059,103 @@ impl SparseSolver {
         Ok(())
     }
 
+    /// What an analysis of this solver needs, copied so that it can run on another thread.
+    fn recipe(&self) -> AnalysisRecipe {
+        AnalysisRecipe {
+            kind: self.kind.clone(),
+            ordering: self.ordering.clone(),
+            storage: self.storage,
+            prepermute: self.prepermute,
+            par: self.par,
+        }
+    }
+
+    /// Start the ordering and symbolic analysis of `pattern` on a thread of its own: the
+    /// next [`LinearSolver::factorize`] of a matrix with this pattern (the same `Arc`)
+    /// waits for it instead of analysing, and its factors are the same bits. Meant for a
+    /// caller that has other set-up to do meanwhile (the fluid solver's scatter map and
+    /// assembly). If the thread cannot be started, the analysis runs at the factorisation
+    /// as usual and a warning says so.
+    pub fn analyse_in_background(&mut self, pattern: Arc<SparsityPattern>) {
+        self.cancel_background_analysis();
+        let recipe = self.recipe();
+        let p = pattern.clone();
+        let spawned = std::thread::Builder::new()
+            .name("ekfsi-analysis".into())
+            .spawn(move || recipe.analyse(p, AnalysisBuffers::default()));
+        match spawned {
+            Ok(handle) => self.pending = Some(PendingAnalysis { pattern, handle }),
+            Err(e) => tracing::warn!(
+                error = %e,
+                "could not start the background analysis thread: the analysis runs at the first factorisation"
+            ),
+        }
+    }
+
+    /// Wait for and discard a background analysis (its recipe or pattern is stale).
+    fn cancel_background_analysis(&mut self) {
+        if let Some(p) = self.pending.take() {
+            let _ = p.handle.join();
+        }
+    }
+
+    /// The analysis of `a`'s pattern: the one started in the background for it, else
+    /// one now, reusing this solver's buffers.
     fn analyse(&mut self, a: &CscMatrix) -> Result<(), LinearSolveError> {
-        let t = Instant::now();
-        let sym = a.as_faer().symbolic();
-        let n = a.n();
-        let perm_fwd = match &self.ordering {
-            FillOrdering::Amd => None,
-            FillOrdering::Custom { fwd } => Some(fwd.clone()),
-            FillOrdering::GroupedAmd { group_of_dof } => Some(grouped_amd_ordering(
-                a.pattern(),
-                group_of_dof,
-                match &self.kind {
-                    SolverKind::SignedLdlt { signs } => Some(signs.as_slice()),
-                    _ => None,
-                },
-            )?),
-        };
-        let perm_inv = match &perm_fwd {
-            Some(fwd) => Some(inverse_permutation(fwd, n)?),
-            None => None,
-        };
-        let threshold = match (self.storage, &self.kind) {
-            (FactorStorage::Auto, _) => SupernodalThreshold::AUTO,
-            (FactorStorage::Simplicial, _) => SupernodalThreshold::FORCE_SIMPLICIAL,
-            (FactorStorage::Supernodal, _) => SupernodalThreshold::FORCE_SUPERNODAL,
-            // SPD: supernodal is faster on every P2 matrix measured
-            // (potential, n = 9980: numeric 14.4 → 8.0 ms).
-            (_, SolverKind::Cholesky) => SupernodalThreshold::FORCE_SUPERNODAL,
-            // Sign-regularised LDLᵀ: keep faer's choice; forcing
-            // supernodal on the 6.4k-dof mixed solid tangent halved
-            // its numeric time but made the refined solve miss the
-            // accuracy check more often (55 LU fallbacks in 5 windows).
-            _ => SupernodalThreshold::AUTO,
-        };
-        let params = || CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: threshold,
-            ..Default::default()
-        };
+        // until an analysis is installed, nothing of the old one is valid
+        self.pattern = None;
+        self.symbolic = Symbolic::None;
         self.pre = None;
-        self.symbolic = match self.kind {
-            SolverKind::Cholesky | SolverKind::SignedLdlt { .. } => {
-                // A given permutation: analyse P A Pᵀ in the identity order straight away
-                // (what faer does itself with a custom ordering: the same elimination
-                // tree, column counts and supernodal choice).
-                let direct = match (&perm_fwd, &perm_inv) {
-                    (Some(f), Some(i)) if self.prepermute => {
-                        Prepermuted::analyse(a.pattern(), f, i, params(), None)
-                    }
-                    _ => None,
-                };
-                match direct {
-                    Some((pre, identity)) => {
-                        self.pre = Some(pre);
-                        Symbolic::Cholesky(identity)
-                    }
-                    None => {
-                        let ordered = factorize_symbolic_cholesky(
-                            sym,
-                            Side::Lower,
-                            match (&perm_fwd, &perm_inv) {
-                                (Some(f), Some(i)) => {
-                                    SymmetricOrdering::Custom(PermRef::new_checked(f, i, n))
-                                }
-                                _ => SymmetricOrdering::Amd,
-                            },
-                            params(),
-                        )
-                        .map_err(|e| {
-                            LinearSolveError::NotFactorizable(format!(
-                                "symbolic Cholesky failed: {e:?}"
-                            ))
-                        })?;
-                        // AMD: faer's ordering (and its flop estimate, which picks the
-                        // storage) comes with this analysis; the prepermuted one is
-                        // checked against it.
-                        let pre = match ordered.perm() {
-                            Some(p) if self.prepermute => {
-                                let (f, i) = p.arrays();
-                                Prepermuted::analyse(a.pattern(), f, i, params(), Some(&ordered))
-                            }
-                            _ => None,
-                        };
-                        match pre {
-                            Some((pre, identity)) => {
-                                self.pre = Some(pre);
-                                Symbolic::Cholesky(identity)
-                            }
-                            None => Symbolic::Cholesky(ordered),
-                        }
-                    }
+        let analysis = match self.pending.take() {
+            Some(p) if Arc::ptr_eq(&p.pattern, a.pattern()) => {
+                let t = Instant::now();
+                let r = p.handle.join().map_err(|_| {
+                    LinearSolveError::NotFactorizable(
+                        "the background analysis thread panicked".into(),
+                    )
+                })?;
+                self.timings.analysis_wait += t.elapsed().as_secs_f64();
+                r?
+            }
+            other => {
+                if let Some(p) = other {
+                    tracing::debug!("background analysis was of another pattern: discarded");
+                    let _ = p.handle.join();
                 }
-            }
-            SolverKind::Lu => Symbolic::Lu(
-                factorize_symbolic_lu(sym, LuSymbolicParams::default()).map_err(|e| {
-                    LinearSolveError::NotFactorizable(format!("symbolic LU failed: {e:?}"))
-                })?,
-            ),
-        };
-        let (par, spar) = (self.factor_par(a.n()), self.par.for_solve());
-        let (freq, sreq) = match &self.symbolic {
-            Symbolic::Cholesky(s) => {
-                self.l_values.clear();
-                self.l_values.resize(s.len_val(), 0.0);
-                let f = match self.kind {
-                    SolverKind::Cholesky => {
-                        s.factorize_numeric_llt_scratch::<f64>(par, Default::default())
-                    }
-                    _ => s.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+                let buffers = AnalysisBuffers {
+                    l_values: std::mem::take(&mut self.l_values),
+                    factor_buf: self.factor_buf.take(),
+                    solve_buf: self.solve_buf.take(),
                 };
-                (f, s.solve_in_place_scratch::<f64>(1, spar))
+                self.recipe().analyse(a.pattern().clone(), buffers)?
             }
-            Symbolic::Lu(s) => (
-                s.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
-                s.solve_in_place_scratch::<f64>(1, spar),
-            ),
-            Symbolic::None => unreachable!("symbolic analysis just set"),
         };
-        Self::ensure_buf(&mut self.factor_buf, freq)?;
-        Self::ensure_buf(&mut self.solve_buf, sreq)?;
-        let n = a.n();
+        let Analysis {
+            pattern,
+            symbolic,
+            pre,
+            buffers,
+            seconds,
+        } = analysis;
+        let n = pattern.n();
+        self.symbolic = symbolic;
+        self.pre = pre;
+        self.l_values = buffers.l_values;
+        self.factor_buf = buffers.factor_buf;
+        self.solve_buf = buffers.solve_buf;
         self.work_x.resize(n, 0.0);
         self.work_r.resize(n, 0.0);
         self.work_b.resize(n, 0.0);
-        self.pattern = Some(a.pattern().clone());
-        let dt = t.elapsed().as_secs_f64();
-        self.timings.symbolic += dt;
+        self.timings.symbolic += seconds;
         self.timings.n_symbolic += 1;
         tracing::debug!(
             solver = self.kind_name(),
             n,
-            nnz = a.pattern().nnz(),
-            seconds = dt,
+            nnz = pattern.nnz(),
+            seconds,
             "symbolic factorisation"
         );
+        self.pattern = Some(pattern);
         Ok(())
     }
 
@@ -1030,10 +1186,7 @@ impl SparseSolver {
 
     /// The faer parallelism of this solver's numeric factorisation of an `n × n` matrix.
     fn factor_par(&self, n: usize) -> Par {
-        match (self.par, &self.kind) {
-            (Parallelism::Auto { .. }, SolverKind::Lu) => Par::Seq,
-            (p, _) => p.for_factorization(n),
-        }
+        factor_par(self.par, &self.kind, n)
     }
 
     /// One solve with the stored factors, `rhs` overwritten by the solution.
@@ -2396,6 +2549,101 @@ mod tests {
                     &what,
                 );
             }
+        }
+    }
+
+    /// `analyse_in_background` + `factorize` gives the foreground analysis's factor and
+    /// solution bit for bit (supernodal and simplicial, every ordering), counts one
+    /// analysis, records its wait, and never uses an analysis of another pattern or of a
+    /// recipe changed after it started.
+    #[test]
+    fn background_analysis_is_the_foreground_one() {
+        let (a, b, signs) = taylor_hood(12, 1.0, 1.0, 0.5);
+        let groups = node_groups(&signs);
+        let rev: Vec<usize> = (0..a.n()).rev().collect();
+        let lap = laplace(20, 0.0);
+        for storage in [FactorStorage::Supernodal, FactorStorage::Simplicial] {
+            for ordering in [
+                FillOrdering::Amd,
+                FillOrdering::GroupedAmd {
+                    group_of_dof: groups.clone(),
+                },
+                FillOrdering::Custom { fwd: rev.clone() },
+            ] {
+                let make = || {
+                    SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+                        .with_factor_storage(storage)
+                        .with_ordering(ordering.clone())
+                };
+                let mut fg = make();
+                let mut bg = make();
+                bg.analyse_in_background(a.pattern().clone());
+                fg.factorize(&a).unwrap();
+                bg.factorize(&a).unwrap();
+                let what = format!("{storage:?} {}", ordering_name(&ordering));
+                assert_eq!(bg.timings().n_symbolic, 1, "{what}");
+                assert!(
+                    bg.pending.is_none(),
+                    "{what}: background analysis not consumed"
+                );
+                assert!(bg.timings().analysis_wait >= 0.0, "{what}");
+                assert_eq!(fg.timings().analysis_wait, 0.0, "{what}");
+                assert_eq!(fg.is_supernodal(), bg.is_supernodal(), "{what}");
+                assert!(
+                    fg.l_values.len() == bg.l_values.len()
+                        && fg
+                            .l_values
+                            .iter()
+                            .zip(&bg.l_values)
+                            .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{what}: factor values differ"
+                );
+                let (mut x, mut y) = (b.clone(), b.clone());
+                fg.solve_in_place(&a, &mut x).unwrap();
+                bg.solve_in_place(&a, &mut y).unwrap();
+                assert!(
+                    x.iter().zip(&y).all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "{what}: solutions differ"
+                );
+                assert!(rel_residual(&a, &y, &b) < 1e-10, "{what}");
+            }
+        }
+        // an analysis of another pattern is discarded: the factorisation analyses its own
+        let mut s = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential);
+        s.analyse_in_background(lap.pattern().clone());
+        s.factorize(&a).unwrap();
+        assert!(s.pending.is_none());
+        assert_eq!(s.timings().n_symbolic, 1);
+        let mut x = b.clone();
+        s.solve_in_place(&a, &mut x).unwrap();
+        assert!(
+            rel_residual(&a, &x, &b) < 1e-10,
+            "discarded background analysis"
+        );
+        // a recipe changed after the start: the stale analysis is not used
+        let mut s = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential);
+        s.analyse_in_background(a.pattern().clone());
+        let mut s = s.with_ordering(FillOrdering::Custom { fwd: rev.clone() });
+        assert!(s.pending.is_none(), "with_ordering keeps a stale analysis");
+        s.factorize(&a).unwrap();
+        let mut r = SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
+            .with_ordering(FillOrdering::Custom { fwd: rev.clone() });
+        r.factorize(&a).unwrap();
+        assert!(
+            s.l_values.len() == r.l_values.len()
+                && s.l_values
+                    .iter()
+                    .zip(&r.l_values)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "the factor after with_ordering is not that ordering's"
+        );
+    }
+
+    fn ordering_name(o: &FillOrdering) -> &'static str {
+        match o {
+            FillOrdering::Amd => "AMD",
+            FillOrdering::GroupedAmd { .. } => "grouped AMD",
+            FillOrdering::Custom { .. } => "custom",
         }
     }
 

@@ -5,7 +5,13 @@
 //!
 //! `cargo bench -p fluid-solver --bench stokes` (optional argument: repeats, default 3;
 //! `--no-peer` skips DOLFINx; `--no-pair-pressures` turns off
-//! `FluidSolverOptions::pair_constrained_pressures`, the solver's default).
+//! `FluidSolverOptions::pair_constrained_pressures`, the solver's default;
+//! `--foreground-analysis` turns off `FluidSolverOptions::analyse_in_background`, which
+//! the bench, like `cases`, turns on).
+
+// like the `ekfsi` CLI: large blocks in huge pages (`fem_kernel::alloc`)
+#[global_allocator]
+static ALLOC: fem_kernel::alloc::HugePageAllocator = fem_kernel::alloc::HugePageAllocator;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -25,15 +31,17 @@ fn main() {
         ),
     }
     let pairing = !args.iter().any(|a| a == "--no-pair-pressures");
+    let background = !args.iter().any(|a| a == "--foreground-analysis");
     let rows = fluid_solver::bench::stokes_benchmark(
         &fluid_solver::bench::RESOLUTIONS,
         repeats,
         pairing,
+        background,
         peer.as_deref(),
     )
     .expect("benchmark");
     println!(
-        "Taylor–Hood Stokes, seed channel + capsule, median of {repeats}, constrained pressures paired: {pairing}"
+        "Taylor–Hood Stokes, seed channel + capsule, median of {repeats}, constrained pressures paired: {pairing}, analysis in the background: {background}"
     );
     print!("{}", fluid_solver::bench::stokes_benchmark_table(&rows));
 }

@@ -23,15 +23,24 @@ pub struct StokesBenchRow {
     pub resolution: f64,
     /// Taylor–Hood unknowns (2·nodes + vertices).
     pub unknowns: usize,
-    /// Solver set-up without the ordering (sparsity pattern, scatter map, boundary
-    /// tables), s.
+    /// Solver set-up (sparsity pattern, scatter map, boundary tables), s.
     pub setup: f64,
     /// Matrix + rhs assembly, s.
     pub assemble: f64,
-    /// First factorisation incl. symbolic analysis, s.
+    /// Ordering + symbolic analysis, s: on a second thread during set-up and assembly
+    /// when `background_analysis`, else within `factor`.
+    pub analysis: f64,
+    /// First factorisation on the solving thread (waiting for the background analysis,
+    /// or the analysis itself, + numeric), s.
     pub factor: f64,
     /// Back-substitution incl. iterative refinement, s.
     pub solve: f64,
+    /// Wall time from the solver's construction to the solution, s: set-up + assemble +
+    /// factor + solve, the analysis overlapped when in the background.
+    pub total: f64,
+    /// Whether the analysis ran in the background
+    /// ([`FluidSolverOptions::analyse_in_background`]).
+    pub background_analysis: bool,
     /// Numeric refactorisation reusing the symbolic part (moved mesh), s.
     pub refactor: f64,
     /// Numeric refactorisation with `Parallelism::Rayon(2)`, s.
@@ -63,13 +72,6 @@ pub struct PeerRow {
     pub solve: f64,
     /// setup + assemble + solve.
     pub total: f64,
-}
-
-impl StokesBenchRow {
-    /// Set-up + assemble + factor + solve, s.
-    pub fn total(&self) -> f64 {
-        self.setup + self.assemble + self.factor + self.solve
-    }
 }
 
 /// Mesh resolutions giving ≈ 21k, 84k, 306k Taylor–Hood unknowns on the seed geometry.
@@ -244,23 +246,27 @@ pub fn dolfinx_peer(
 }
 
 /// Run the benchmark: `repeats` fresh solvers per resolution (medians); `pairing` sets
-/// [`FluidSolverOptions::pair_constrained_pressures`]; with `peer` the DOLFINx script
-/// runs on the same meshes afterwards.
+/// [`FluidSolverOptions::pair_constrained_pressures`], `background` its
+/// `analyse_in_background`; with `peer` the DOLFINx script runs on the same meshes
+/// afterwards.
 pub fn stokes_benchmark(
     resolutions: &[f64],
     repeats: usize,
     pairing: bool,
+    background: bool,
     peer: Option<&std::path::Path>,
 ) -> Result<Vec<StokesBenchRow>, String> {
     let options = FluidSolverOptions {
         pair_constrained_pressures: pairing,
+        analyse_in_background: background,
         ..Default::default()
     };
     let mut rows = Vec::new();
     let mut meshes = Vec::new();
     for &res in resolutions {
-        let (mut setup, mut asm, mut fac, mut sol, mut refac, mut refac_par) =
+        let (mut setup, mut asm, mut ana, mut fac, mut sol, mut wall) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut refac, mut refac_par) = (vec![], vec![]);
         let mut unknowns = 0;
         let mut cpu = Vec::new();
         let (mut factor_nnz, mut regularized, mut steps) = (0, 0, 0);
@@ -270,19 +276,19 @@ pub fn stokes_benchmark(
             let cpu0 = process_cpu_seconds();
             let start = std::time::Instant::now();
             let mut s = seed_stokes_solver_with(mesh, iface, options.clone())?;
-            let t_new = start.elapsed().as_secs_f64();
-            setup.push(t_new - s.stokes_solver_timings().symbolic);
+            setup.push(start.elapsed().as_secs_f64());
             unknowns = s.dofs().n_dofs();
             let n_if = s.interface_nodes().len();
             let v = vec![[1e-4, 0.0]; n_if];
             let t0 = s.timings();
             s.solve_flow(1e-4, &v).map_err(|e| e.to_string())?;
+            wall.push(start.elapsed().as_secs_f64());
             let t1 = s.timings();
             let l1 = s.stokes_solver_timings();
             cpu.push(process_cpu_seconds() - cpu0);
             asm.push(t1.assembly - t0.assembly);
-            // ordering (done at set-up) + symbolic + numeric
-            fac.push(l1.symbolic + l1.numeric);
+            ana.push(l1.symbolic);
+            fac.push(t1.factorization - t0.factorization);
             sol.push(t1.solve - t0.solve);
             // moved mesh (tiny rigid shift of the interior is enough to change values)
             let mut x = s.mesh().nodes.clone();
@@ -324,8 +330,11 @@ pub fn stokes_benchmark(
             unknowns,
             setup: median(setup),
             assemble: median(asm),
+            analysis: median(ana),
             factor: median(fac),
             solve: median(sol),
+            total: median(wall),
+            background_analysis: background,
             refactor: median(refac),
             refactor_parallel: median(refac_par),
             cpu_total: median(cpu),
@@ -361,25 +370,31 @@ pub fn growth_exponent(points: &[(usize, f64)]) -> f64 {
 /// ran, and the observed growth exponents of ekfsi's phases against the unknowns.
 pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
     let mut s = String::from(
-        "| unknowns | set-up s | assemble s | factor s (ordering+symbolic+numeric) | solve s | total s | refactor s (1 thread / 2) | CPU s of total | L entries | regularised pivots | refinement steps | DOLFINx set-up / assemble / solve s | DOLFINx total s | speed-up (total) |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| unknowns | set-up s | assemble s | analysis s (ordering + symbolic) | factor s (wait or analysis, + numeric) | solve s | total s (wall) | refactor s (1 thread / 2) | CPU s of total | L entries | regularised pivots | refinement steps | DOLFINx set-up / assemble / solve s | DOLFINx total s | speed-up (total) |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let (dparts, dx, sp) = match r.dolfinx {
             Some(d) => (
                 format!("{:.3} / {:.3} / {:.3}", d.setup, d.assemble, d.solve),
                 format!("{:.3}", d.total),
-                format!("{:.2}×", d.total / r.total()),
+                format!("{:.2}×", d.total / r.total),
             ),
             None => ("–".into(), "–".into(), "–".into()),
         };
         s.push_str(&format!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} / {:.3} | {:.2} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {:.3} | {:.3} | {:.3}{} | {:.3} | {:.4} | {:.3} | {:.3} / {:.3} | {:.2} | {} | {} | {} | {} | {} | {} |\n",
             r.unknowns,
             r.setup,
             r.assemble,
+            r.analysis,
+            if r.background_analysis {
+                " (2nd thread)"
+            } else {
+                ""
+            },
             r.factor,
             r.solve,
-            r.total(),
+            r.total,
             r.refactor,
             r.refactor_parallel,
             r.cpu_total,
@@ -396,12 +411,13 @@ pub fn stokes_benchmark_table(rows: &[StokesBenchRow]) -> String {
             growth_exponent(&rows.iter().map(|r| (r.unknowns, f(r))).collect::<Vec<_>>())
         };
         s.push_str(&format!(
-            "\nobserved exponent b of t ∝ nᵇ: set-up {:.2}, assemble {:.2}, factor {:.2}, solve {:.2}, total {:.2}, refactor {:.2}, L entries {:.2}",
+            "\nobserved exponent b of t ∝ nᵇ: set-up {:.2}, assemble {:.2}, analysis {:.2}, factor {:.2}, solve {:.2}, total {:.2}, refactor {:.2}, L entries {:.2}",
             e(&|r| r.setup),
             e(&|r| r.assemble),
+            e(&|r| r.analysis),
             e(&|r| r.factor),
             e(&|r| r.solve),
-            e(&|r| r.total()),
+            e(&|r| r.total),
             e(&|r| r.refactor),
             e(&|r| r.factor_nnz as f64),
         ));

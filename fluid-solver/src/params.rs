@@ -340,6 +340,12 @@ pub struct FluidSolverOptions {
     /// second core busy, 38.0 -> 42.6 s; user CPU ~0.5 s higher. Earlier, on the old
     /// machine at load 13-14: 59.4 -> 74.4 s.
     pub overlap_potential: bool,
+    /// [`crate::FluidSolver::new`]: start the Stokes solver's fill-reducing ordering and
+    /// symbolic analysis on a second thread, and build the scatter map and assemble the
+    /// first matrix on this one meanwhile (once per mesh; the factors are the same bits,
+    /// `fem_kernel::linsolve::SparseSolver::analyse_in_background`). Default off here,
+    /// like `overlap_potential`; `cases` and the Stokes bench turn it on (README "Speed").
+    pub analyse_in_background: bool,
     /// Stokes path: when the mesh moves again within a window, solve on the new geometry
     /// with the LDLᵀ factor of an earlier geometry of the window as GMRES preconditioner,
     /// to the direct solve's backward error (1e-12, `fem_kernel::linsolve::SparseSolver::
@@ -375,6 +381,7 @@ impl Default for FluidSolverOptions {
             pair_constrained_pressures: true,
             bdf_start_steps: 1,
             overlap_potential: false,
+            analyse_in_background: false,
             held_factor_iterations: 0,
             held_factor_max_shift: f64::INFINITY,
         }

@@ -238,11 +238,10 @@ impl FluidSolver {
         let dofs = TaylorHoodDofs::new(&mesh);
         let adjacency = crate::stokes::node_adjacency(&mesh);
         let pattern = Arc::new(crate::stokes::taylor_hood_pattern(&mesh, &dofs, &adjacency));
-        let scatter = crate::stokes::element_positions(&mesh, &dofs, &pattern);
-        let a = CscMatrix::zeros(pattern.clone());
         let n_nodes = mesh.n_nodes();
         let par = options.parallelism;
-        let a_jac = effects.convection.then(|| a.clone());
+        // zeroed lazily (by the allocator): the pages are touched by the first assembly
+        let zeros = || CscMatrix::zeros(pattern.clone());
         let mut s = FluidSolver {
             coords: Vec::new(),
             mesh_velocity: vec![[0.0; 2]; n_nodes],
@@ -252,9 +251,10 @@ impl FluidSolver {
             part_kind: Vec::new(),
             fixed: vec![false; dofs.n_dofs()],
             pinned_pressure: None,
-            scatter,
-            a_full: a.clone(),
-            a_bc: a,
+            // after the Stokes solver's analysis has started (below)
+            scatter: Vec::new(),
+            a_full: zeros(),
+            a_bc: zeros(),
             rhs_full: vec![0.0; dofs.n_dofs()],
             rhs_key: None,
             rhs_version: 0,
@@ -271,8 +271,8 @@ impl FluidSolver {
             held_x0: Vec::new(),
             factor_coords: Vec::new(),
             ns_solver: effects.convection.then(|| SparseSolver::lu(par)),
-            a_jac: a_jac.clone(),
-            a_jac_bc: a_jac,
+            a_jac: effects.convection.then(zeros),
+            a_jac_bc: effects.convection.then(zeros),
             ns_scratch: Vec::new(),
             ns_precond: if options.reuse_nonlinear_factor {
                 NsPreconditioner::Stokes
@@ -313,6 +313,10 @@ impl FluidSolver {
             s.options.pair_constrained_pressures,
             par,
         );
+        if s.options.analyse_in_background {
+            s.stokes_solver.analyse_in_background(pattern.clone());
+        }
+        s.scatter = crate::stokes::element_positions(&s.mesh, &s.dofs, &pattern);
         s.part_node_lists = (0..s.mesh.parts.len())
             .map(|id| s.mesh.part_nodes(id))
             .collect();
@@ -2041,24 +2045,31 @@ mod tests {
     }
 
     /// `prepare` (potential and Stokes factorisation, on two threads with
-    /// `overlap_potential`, or one after the other) followed by `solve_flow` gives the
-    /// same bits as `solve_flow` alone, over two windows of a moving mesh with two
+    /// `overlap_potential`, or one after the other; and with the Stokes analysis started
+    /// in the background at set-up, `analyse_in_background`) followed by `solve_flow`
+    /// gives the same bits as `solve_flow` alone, over two windows of a moving mesh with two
     /// interface velocities each (electric + DEP + electroosmosis + inertia: the potential
     /// feeds the slip and the forces, the mesh velocity the explicit ALE term).
     #[test]
     fn prepare_overlapped_or_not_gives_solve_flow_bits() {
         let (mesh, iface) = crate::bench::seed_mesh(2.0).unwrap();
-        let build = |overlap: bool| {
+        let build = |overlap: bool, background: bool| {
             electric_seed_solver(
                 &mesh,
                 &iface,
                 FluidSolverOptions {
                     overlap_potential: overlap,
+                    analyse_in_background: background,
                     ..Default::default()
                 },
             )
         };
-        let mut solvers = [build(false), build(false), build(true)];
+        let mut solvers = [
+            build(false, false),
+            build(false, false),
+            build(true, false),
+            build(true, true),
+        ];
         let dt = 1e-4;
         let n_if = iface.len();
         for w in 0..2 {
@@ -2086,6 +2097,11 @@ mod tests {
                 "prepare then solve_flow, window {w}"
             );
             assert_eq!(results[0], results[2], "prepare on two threads, window {w}");
+            assert_eq!(
+                results[0], results[3],
+                "analysis in the background, window {w}"
+            );
+            assert_eq!(solvers[3].stokes_solver_timings().n_symbolic, 1);
         }
     }
 

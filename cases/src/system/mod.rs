@@ -222,6 +222,10 @@ pub fn build_sides(scene: &Scene) -> Result<Sides, String> {
             // default bench 17.3 -> 15.5 s median wall at load <= 3, 38.0 -> 42.6 s with
             // the second core busy).
             overlap_potential: CONCURRENT_RUNS.load(std::sync::atomic::Ordering::SeqCst) <= 1,
+            // The Stokes ordering and symbolic analysis on the second core while this one
+            // builds the scatter map and assembles, under the same condition (README
+            // "Speed": the Stokes bench's one-shot solve).
+            analyse_in_background: CONCURRENT_RUNS.load(std::sync::atomic::Ordering::SeqCst) <= 1,
             ..Default::default()
         },
     )
