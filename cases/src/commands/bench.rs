@@ -23,11 +23,32 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// While it lives, scenes are built as if another run shared the cores
+/// ([`crate::system::CONCURRENT_RUNS`]): no set-up work on a second thread.
+struct SequentialSetup;
+
+impl SequentialSetup {
+    fn new() -> Self {
+        crate::system::CONCURRENT_RUNS.fetch_add(2, std::sync::atomic::Ordering::SeqCst);
+        SequentialSetup
+    }
+}
+
+impl Drop for SequentialSetup {
+    fn drop(&mut self) {
+        crate::system::CONCURRENT_RUNS.fetch_sub(2, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
 /// Times one fluid solve (potential + Stokes, zero interface velocity) on the scene's initial
-/// mesh: the median of three fresh solvers (each assembles, factorises, solves), s.
+/// mesh: the median of three fresh solvers (each assembles, analyses, factorises, solves), s.
+/// The solvers are built as for a run that shares the cores ([`SequentialSetup`]): the
+/// Stokes analysis then runs inside the timed solve, not in the background during the
+/// build, so that the reference is the same sequential work as before the overlap existed.
 pub fn one_fluid_solve_seconds(scene: &Scene) -> Result<(f64, usize), String> {
     let mut times = Vec::new();
     let mut nodes = 0;
+    let _sequential = SequentialSetup::new();
     for _ in 0..3 {
         let built = crate::system::build(scene)?;
         nodes = built.fluid_nodes;

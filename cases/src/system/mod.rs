@@ -98,8 +98,9 @@ pub struct Sides {
 }
 
 /// Runs going on at once in this process (`commands::batch::run_local` sets it while its
-/// members run): with more than one, a fluid solver built now keeps its potential on the
-/// calling thread (`FluidSolverOptions::overlap_potential` off).
+/// members run; `ekfsi bench` raises it while it times its reference fluid solve): with more
+/// than one, a fluid solver built now keeps its potential and its Stokes analysis on the
+/// calling thread (`FluidSolverOptions::overlap_potential` and `analyse_in_background` off).
 pub static CONCURRENT_RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// Whether the coupler moves the fluid mesh at every coupling iteration: implicit geometry,
