@@ -405,19 +405,29 @@ struct Analysis {
     buffers: AnalysisBuffers,
     /// Wall time of the analysis, s.
     seconds: f64,
+    /// The factor's length went to the waiting thread, which allocates its storage
+    /// (`buffers.l_values` is then empty).
+    factor_len_sent: bool,
 }
 
 /// An analysis running on its own thread for `pattern`.
 struct PendingAnalysis {
     pattern: Arc<SparsityPattern>,
     handle: std::thread::JoinHandle<Result<Analysis, LinearSolveError>>,
+    /// The factor's length, sent once the symbolic factor exists (prepermuted path):
+    /// the waiting thread then zeroes the factor's storage while the analysis builds the
+    /// lower triangle.
+    factor_len: std::sync::mpsc::Receiver<usize>,
 }
 
 impl AnalysisRecipe {
+    /// The analysis of `pattern`; with `factor_len`, the factor's length is sent there as
+    /// soon as it is known and the factor's storage is left to the receiver.
     fn analyse(
         &self,
         pattern: Arc<SparsityPattern>,
         mut buffers: AnalysisBuffers,
+        factor_len: Option<&std::sync::mpsc::Sender<usize>>,
     ) -> Result<Analysis, LinearSolveError> {
         let t = Instant::now();
         let n = pattern.n();
@@ -469,7 +479,7 @@ impl AnalysisRecipe {
                 // tree, column counts and supernodal choice).
                 let direct = match (&perm_fwd, &perm_inv) {
                     (Some(f), Some(i)) if self.prepermute => {
-                        Prepermuted::analyse(&pattern, f, i, params(), None)
+                        Prepermuted::analyse(&pattern, f, i, params(), None, factor_len)
                     }
                     _ => None,
                 };
@@ -501,7 +511,14 @@ impl AnalysisRecipe {
                         let direct = match ordered.perm() {
                             Some(p) if self.prepermute => {
                                 let (f, i) = p.arrays();
-                                Prepermuted::analyse(&pattern, f, i, params(), Some(&ordered))
+                                Prepermuted::analyse(
+                                    &pattern,
+                                    f,
+                                    i,
+                                    params(),
+                                    Some(&ordered),
+                                    factor_len,
+                                )
                             }
                             _ => None,
                         };
@@ -521,11 +538,15 @@ impl AnalysisRecipe {
                 })?,
             ),
         };
+        // Prepermuted::analyse sends the length once it returns the analysis it used
+        let factor_len_sent = factor_len.is_some() && pre.is_some();
         let (par, spar) = (factor_par(self.par, &self.kind, n), self.par.for_solve());
         let (freq, sreq) = match &symbolic {
             Symbolic::Cholesky(s) => {
                 buffers.l_values.clear();
-                buffers.l_values.resize(s.len_val(), 0.0);
+                if !factor_len_sent {
+                    buffers.l_values.resize(s.len_val(), 0.0);
+                }
                 let f = match self.kind {
                     SolverKind::Cholesky => {
                         s.factorize_numeric_llt_scratch::<f64>(par, Default::default())
@@ -548,6 +569,7 @@ impl AnalysisRecipe {
             pre,
             buffers,
             seconds: t.elapsed().as_secs_f64(),
+            factor_len_sent,
         })
     }
 }
@@ -1080,11 +1102,18 @@ impl SparseSolver {
         self.cancel_background_analysis();
         let recipe = self.recipe();
         let p = pattern.clone();
+        let (tx, factor_len) = std::sync::mpsc::channel();
         let spawned = std::thread::Builder::new()
             .name("ekfsi-analysis".into())
-            .spawn(move || recipe.analyse(p, AnalysisBuffers::default()));
+            .spawn(move || recipe.analyse(p, AnalysisBuffers::default(), Some(&tx)));
         match spawned {
-            Ok(handle) => self.pending = Some(PendingAnalysis { pattern, handle }),
+            Ok(handle) => {
+                self.pending = Some(PendingAnalysis {
+                    pattern,
+                    handle,
+                    factor_len,
+                })
+            }
             Err(e) => tracing::warn!(
                 error = %e,
                 "could not start the background analysis thread: the analysis runs at the first factorisation"
@@ -1109,13 +1138,24 @@ impl SparseSolver {
         let analysis = match self.pending.take() {
             Some(p) if Arc::ptr_eq(&p.pattern, a.pattern()) => {
                 let t = Instant::now();
+                // zero the factor's storage here while the analysis builds its last arrays
+                let mut l_values = std::mem::take(&mut self.l_values);
+                let len = p.factor_len.recv().ok();
+                if let Some(len) = len {
+                    l_values.clear();
+                    l_values.resize(len, 0.0);
+                }
                 let r = p.handle.join().map_err(|_| {
                     LinearSolveError::NotFactorizable(
                         "the background analysis thread panicked".into(),
                     )
                 })?;
                 self.timings.analysis_wait += t.elapsed().as_secs_f64();
-                r?
+                let mut analysis = r?;
+                if analysis.factor_len_sent {
+                    analysis.buffers.l_values = l_values;
+                }
+                analysis
             }
             other => {
                 if let Some(p) = other {
@@ -1127,7 +1167,7 @@ impl SparseSolver {
                     factor_buf: self.factor_buf.take(),
                     solve_buf: self.solve_buf.take(),
                 };
-                self.recipe().analyse(a.pattern().clone(), buffers)?
+                self.recipe().analyse(a.pattern().clone(), buffers, None)?
             }
         };
         let Analysis {
@@ -1136,6 +1176,7 @@ impl SparseSolver {
             pre,
             buffers,
             seconds,
+            factor_len_sent: _,
         } = analysis;
         let n = pattern.n();
         self.symbolic = symbolic;
@@ -1272,13 +1313,15 @@ struct Prepermuted {
 impl Prepermuted {
     /// The lower triangle of `pattern` (what faer reads with `Side::Lower`) permuted by
     /// `inv` into one triangle (`side`) of P A Pᵀ: column pointers, row indices, source
-    /// positions. The entries of a column are in faer's own order
+    /// positions, written into `storage` (the other triangle's arrays, whose pages are
+    /// already in memory, or empty vectors). The entries of a column are in faer's own order
     /// (`permute_self_adjoint_to_unsorted`: by source column, then source row), not
     /// sorted: the simplicial kernel's summation order follows it.
     fn permuted_half(
         pattern: &SparsityPattern,
         inv: &[usize],
         side: Side,
+        storage: (Vec<usize>, Vec<usize>, Vec<usize>),
     ) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
         let n = pattern.n();
         let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
@@ -1290,22 +1333,25 @@ impl Prepermuted {
                 Side::Upper => (a.min(b), a.max(b)),
             }
         };
-        let mut count = vec![0usize; n + 1];
+        let (mut col_ptr, mut row_idx, mut src) = storage;
+        col_ptr.clear();
+        col_ptr.resize(n + 1, 0);
         for j in 0..n {
             for &i in &ri[cp[j]..cp[j + 1]] {
                 if i >= j {
-                    count[target(i, j).1 + 1] += 1;
+                    col_ptr[target(i, j).1 + 1] += 1;
                 }
             }
         }
         for c in 0..n {
-            count[c + 1] += count[c];
+            col_ptr[c + 1] += col_ptr[c];
         }
-        let col_ptr = count.clone();
         let nnz = col_ptr[n];
-        let mut row_idx = vec![0usize; nnz];
-        let mut src = vec![0usize; nnz];
-        let mut next = count;
+        row_idx.clear();
+        row_idx.resize(nnz, 0);
+        src.clear();
+        src.resize(nnz, 0);
+        let mut next = col_ptr[..n].to_vec();
         for j in 0..n {
             for k in cp[j]..cp[j + 1] {
                 let i = ri[k];
@@ -1324,19 +1370,21 @@ impl Prepermuted {
     /// matrix with `pattern`, and the symbolic factor of P A Pᵀ in the identity order; or
     /// `None` when that analysis fails or, given the analysis `expected` of the same
     /// matrix in its own order, does not reproduce its factor (then the caller keeps
-    /// the ordered path).
+    /// the ordered path). With `factor_len`, the factor's length is sent there once the
+    /// analysis is known to be used, before the second triangle is built.
     fn analyse(
         pattern: &SparsityPattern,
         fwd: &[usize],
         inv: &[usize],
         params: CholeskySymbolicParams<'_>,
         expected: Option<&SymbolicCholesky<usize>>,
+        factor_len: Option<&std::sync::mpsc::Sender<usize>>,
     ) -> Option<(Prepermuted, SymbolicCholesky<usize>)> {
         use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
         use faer::sparse::SymbolicSparseColMatRef;
         let n = pattern.n();
         // faer's symbolic analysis reads the upper triangle in the identity order
-        let upper = Self::permuted_half(pattern, inv, Side::Upper);
+        let upper = Self::permuted_half(pattern, inv, Side::Upper, Default::default());
         let identity = factorize_symbolic_cholesky(
             SymbolicSparseColMatRef::new_unsorted_checked(n, n, &upper.0, None, &upper.1),
             Side::Upper,
@@ -1366,9 +1414,17 @@ impl Prepermuted {
                 return None;
             }
         }
+        if let Some(tx) = factor_len {
+            // the receiver zeroes the factor's storage meanwhile (`analyse_in_background`)
+            let _ = tx.send(identity.len_val());
+        }
         // faer's numeric kernels read the lower (supernodal) or upper (simplicial) triangle
         let (side, (col_ptr, row_idx, src)) = if supernodal {
-            (Side::Lower, Self::permuted_half(pattern, inv, Side::Lower))
+            // into the upper triangle's arrays: faer's analysis is done with them
+            (
+                Side::Lower,
+                Self::permuted_half(pattern, inv, Side::Lower, upper),
+            )
         } else {
             (Side::Upper, upper)
         };
