@@ -2580,16 +2580,8 @@ mod tests {
             );
         }
         let (a, b, signs) = taylor_hood(12, 1.0, 1.0, 0.5);
-        let groups = node_groups(&signs);
-        let rev: Vec<usize> = (0..a.n()).rev().collect();
         for storage in [FactorStorage::Supernodal, FactorStorage::Simplicial] {
-            for ordering in [
-                FillOrdering::Amd,
-                FillOrdering::GroupedAmd {
-                    group_of_dof: groups.clone(),
-                },
-                FillOrdering::Custom { fwd: rev.clone() },
-            ] {
+            for ordering in three_orderings(&signs) {
                 let what = format!("signed LDLᵀ {storage:?} {ordering:?}")
                     .chars()
                     .take(60)
@@ -2615,17 +2607,10 @@ mod tests {
     #[test]
     fn background_analysis_is_the_foreground_one() {
         let (a, b, signs) = taylor_hood(12, 1.0, 1.0, 0.5);
-        let groups = node_groups(&signs);
         let rev: Vec<usize> = (0..a.n()).rev().collect();
         let lap = laplace(20, 0.0);
         for storage in [FactorStorage::Supernodal, FactorStorage::Simplicial] {
-            for ordering in [
-                FillOrdering::Amd,
-                FillOrdering::GroupedAmd {
-                    group_of_dof: groups.clone(),
-                },
-                FillOrdering::Custom { fwd: rev.clone() },
-            ] {
+            for ordering in three_orderings(&signs) {
                 let make = || {
                     SparseSolver::signed_ldlt(signs.clone(), Parallelism::Sequential)
                         .with_factor_storage(storage)
@@ -2642,7 +2627,10 @@ mod tests {
                     bg.pending.is_none(),
                     "{what}: background analysis not consumed"
                 );
-                assert!(bg.timings().analysis_wait >= 0.0, "{what}");
+                assert!(
+                    bg.timings().analysis_wait > 0.0 && bg.timings().symbolic > 0.0,
+                    "{what}: the background analysis's time or its wait not recorded"
+                );
                 assert_eq!(fg.timings().analysis_wait, 0.0, "{what}");
                 assert_eq!(fg.is_supernodal(), bg.is_supernodal(), "{what}");
                 assert!(
@@ -2693,6 +2681,20 @@ mod tests {
                     .all(|(x, y)| x.to_bits() == y.to_bits()),
             "the factor after with_ordering is not that ordering's"
         );
+    }
+
+    /// AMD, grouped AMD on the node groups and the reversed dof order for a Taylor–Hood
+    /// matrix with these pivot signs.
+    fn three_orderings(signs: &[i8]) -> [FillOrdering; 3] {
+        [
+            FillOrdering::Amd,
+            FillOrdering::GroupedAmd {
+                group_of_dof: node_groups(signs),
+            },
+            FillOrdering::Custom {
+                fwd: (0..signs.len()).rev().collect(),
+            },
+        ]
     }
 
     fn ordering_name(o: &FillOrdering) -> &'static str {

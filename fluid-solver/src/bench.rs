@@ -1,6 +1,7 @@
 //! Stokes timing benchmark on the seed geometry (100 × 50 µm channel, 12 × 2 µm
-//! capsule at 90°, meshes from `fem_kernel::meshgen`): set-up, assembly, first
-//! factorisation (ordering + symbolic + numeric), back-substitution, and a
+//! capsule at 90°, meshes from `fem_kernel::meshgen`): set-up, assembly, the analysis
+//! (ordering + symbolic, on a second thread during set-up and assembly unless told
+//! otherwise), first factorisation, back-substitution, their wall time, and a
 //! refactorisation on a moved mesh that reuses the symbolic analysis, sequential and
 //! with two threads. Called by `benches/stokes.rs`.
 //!
