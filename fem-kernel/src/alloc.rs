@@ -10,9 +10,12 @@
 //! (README "Speed", 24 Dec): 350 MB zeroed in 0.12–0.13 s in small pages, 0.013–0.017 s in
 //! huge pages.
 //!
-//! The cost: where memory is fragmented the first huge-page fault can wait for the kernel
-//! to compact it (once 0.27 s, once 0.7 s in a fresh process after another freed 350 MB),
-//! and a huge page is committed whole (at most 2 MiB per block beyond what is written).
+//! The cost: in a virtual machine that reports free memory to its host (free page
+//! reporting, as on the Zen 5 machine), a freed 2 MiB block goes back to the host and the
+//! next huge-page fault on it goes through the host: the same 350 MB then took 0.13–0.7 s
+//! (about one analysis in five at 306k; the kernel counted no compaction stall). And a huge
+//! page is committed whole (at most 2 MiB per block beyond what is written: the default
+//! `ekfsi bench` peaks 10–45 MiB higher).
 //! Only blocks of at least [`MIN_BYTES`] are advised; the kernel's policy must be `madvise`
 //! or `always` (`/sys/kernel/mm/transparent_hugepage/enabled`), else nothing changes.
 
