@@ -431,13 +431,7 @@ impl AnalysisRecipe {
     ) -> Result<Analysis, LinearSolveError> {
         let t = Instant::now();
         let n = pattern.n();
-        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
-            n,
-            n,
-            pattern.col_ptr(),
-            None,
-            pattern.row_idx(),
-        );
+        let sym = pattern.as_faer();
         let perm_fwd = match &self.ordering {
             FillOrdering::Amd => None,
             FillOrdering::Custom { fwd } => Some(fwd.clone()),
@@ -1225,11 +1219,6 @@ impl SparseSolver {
         self.work_r = r;
     }
 
-    /// The faer parallelism of this solver's numeric factorisation of an `n × n` matrix.
-    fn factor_par(&self, n: usize) -> Par {
-        factor_par(self.par, &self.kind, n)
-    }
-
     /// One solve with the stored factors, `rhs` overwritten by the solution.
     fn raw_solve(&mut self, rhs: &mut [f64]) {
         match self.pre.as_mut() {
@@ -1678,7 +1667,7 @@ impl LinearSolver for SparseSolver {
             self.analyse(a)?;
         }
         let t = Instant::now();
-        let par = self.factor_par(n);
+        let par = factor_par(self.par, &self.kind, n);
         let reg_scale = match &self.kind {
             SolverKind::SignedLdlt { signs } => {
                 let scale = regularization_scale(

@@ -132,6 +132,18 @@ impl SparsityPattern {
         self.row_idx.len()
     }
 
+    /// Borrow as a faer symbolic sparse matrix (no copy).
+    pub fn as_faer(&self) -> faer::sparse::SymbolicSparseColMatRef<'_, usize> {
+        // SAFETY of the invariants faer checks: pointers are monotone, rows sorted and in range.
+        faer::sparse::SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        )
+    }
+
     /// Column pointers (length `n + 1`).
     pub fn col_ptr(&self) -> &[usize] {
         &self.col_ptr
@@ -321,12 +333,7 @@ impl CscMatrix {
 
     /// Borrow as a faer sparse matrix (no copy).
     pub fn as_faer(&self) -> faer::sparse::SparseColMatRef<'_, usize, f64> {
-        let p = &*self.pattern;
-        // SAFETY of the invariants faer checks: pointers are monotone, rows sorted and in range.
-        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
-            p.n, p.n, &p.col_ptr, None, &p.row_idx,
-        );
-        faer::sparse::SparseColMatRef::new(sym, &self.values)
+        faer::sparse::SparseColMatRef::new(self.pattern.as_faer(), &self.values)
     }
 }
 

@@ -744,7 +744,7 @@ impl FluidSolver {
         }
         let dt = self.effects.fluid_inertia.then_some(dt);
         let (mass_coef, history, explicit_ale) = self.flow_inputs(dt);
-        let matrix_stale = self.matrix_key != Some((self.geometry_version, mass_coef.to_bits()));
+        let matrix_stale = self.matrix_key != Some(self.stokes_matrix_key(mass_coef));
         if !(pot_stale && matrix_stale && self.options.overlap_potential) {
             self.solve_potential()?;
             return self.ensure_stokes_system(dt, mass_coef, history.as_deref(), explicit_ale);
@@ -1263,7 +1263,8 @@ impl FluidSolver {
         g: &[f64],
     ) -> Result<(), FluidError> {
         self.ensure_stokes_system(dt, mass_coef, history, explicit_ale)?;
-        let held = self.stokes_factor_key != self.matrix_key;
+        let key = self.stokes_matrix_key(mass_coef);
+        let held = self.stokes_factor_key != Some(key);
         if held {
             // The last solution with the new Dirichlet values: the constrained rows are
             // then exact, and the rest is close when the interface velocity changed little.
@@ -1277,7 +1278,7 @@ impl FluidSolver {
         let mut rhs = std::mem::take(&mut self.solution);
         self.lifted_rhs_into(g, &mut rhs);
         let r = if held {
-            self.solve_with_held_factor(&mut rhs)
+            self.solve_with_held_factor(key, &mut rhs)
         } else {
             self.back_substitute(false, &mut rhs)
         };
@@ -1330,8 +1331,12 @@ impl FluidSolver {
     /// The Stokes solve on a geometry other than the factorised one: GMRES preconditioned
     /// by the held factor to the direct solve's backward error (1e-12), from `held_x0`;
     /// when it does not get there within `options.held_factor_iterations`, the matrix is
-    /// factorised and solved directly.
-    fn solve_with_held_factor(&mut self, rhs: &mut [f64]) -> Result<(), FluidError> {
+    /// factorised (for the matrix `key`) and solved directly.
+    fn solve_with_held_factor(
+        &mut self,
+        key: (u64, u64),
+        rhs: &mut [f64],
+    ) -> Result<(), FluidError> {
         let t0 = Instant::now();
         let x0 = std::mem::take(&mut self.held_x0);
         let report = self
@@ -1355,7 +1360,6 @@ impl FluidSolver {
                 backward_error = report.backward_error,
                 "held Stokes factor too far from this geometry: refactorising"
             );
-            let key = self.matrix_key.expect("a held solve follows an assembly");
             self.factorize_stokes(key)?;
             return self.back_substitute(false, rhs);
         }
@@ -1368,6 +1372,11 @@ impl FluidSolver {
         Ok(())
     }
 
+    /// What the Stokes matrix depends on: the geometry and the mass coefficient.
+    fn stokes_matrix_key(&self, mass_coef: f64) -> (u64, u64) {
+        (self.geometry_version, mass_coef.to_bits())
+    }
+
     /// The Stokes matrix assembled and factorised if the geometry or Δt changed, the
     /// volume right-hand side assembled if one of its inputs changed.
     fn ensure_stokes_system(
@@ -1377,7 +1386,7 @@ impl FluidSolver {
         history: Option<&[[f64; 2]]>,
         explicit_ale: bool,
     ) -> Result<(), FluidError> {
-        let key = (self.geometry_version, mass_coef.to_bits());
+        let key = self.stokes_matrix_key(mass_coef);
         let rhs_key = (self.rhs_version, dt.map(f64::to_bits), explicit_ale);
         if self.matrix_key != Some(key) {
             self.assemble(true, mass_coef, history, explicit_ale, None)?;
@@ -1489,7 +1498,7 @@ impl FluidSolver {
     ) -> Result<(), FluidError> {
         let n = self.dofs.n_nodes;
         let nd = self.dofs.n_dofs();
-        let key = (self.geometry_version, mass_coef.to_bits());
+        let key = self.stokes_matrix_key(mass_coef);
         let rhs_key = (self.rhs_version, dt.map(f64::to_bits), false);
         if self.matrix_key != Some(key) {
             self.assemble(true, mass_coef, history, false, None)?;
